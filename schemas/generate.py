@@ -34,7 +34,7 @@ def main() -> int:
         shutil.copy(gen / "generatedSchema.usda", OUT / "generatedSchema.usda")
         text = (gen / "plugInfo.json").read_text()
         text = (text.replace("@PLUG_INFO_LIBRARY_PATH@", "")
-                .replace("@PLUG_INFO_RESOURCE_PATH@", ".")
+                .replace("@PLUG_INFO_RESOURCE_PATH@", "resources")
                 .replace("@PLUG_INFO_ROOT@", ".."))
         (OUT / "plugInfo.json").write_text(text)
     (ROOT / "plugins" / "plugInfo.json").write_text(json.dumps({"Includes": ["*/resources/"]}, indent=4) + "\n")
