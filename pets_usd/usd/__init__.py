@@ -1,0 +1,1 @@
+"""USD authoring and reading per the project's contract (see DESIGN.md)."""
