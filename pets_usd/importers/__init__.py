@@ -1,0 +1,1 @@
+"""Importers: Lab4D exports, BVH mocap and mesh files -> USD layers."""
