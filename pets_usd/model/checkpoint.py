@@ -1,0 +1,159 @@
+"""Model checkpoints: safetensors weights + a JSON config beside them. Never pickles.
+
+A checkpoint is the pair ``<name>.safetensors`` + ``<name>.json``; a folder holding
+``model.safetensors`` + ``model.json`` also names one (the shipped default is
+``pets_usd/checkpoints/default/``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from pets_usd.errors import InputError, PetsError
+from pets_usd.io import atomic_path, atomic_write_text
+
+FORMAT = "pets-usd-motion-model"
+FORMAT_VERSION = 1
+_PICKLE_MAGIC = (b"\x80", b"PK\x03\x04")  # pickle protocol >= 2, torch.save zip archive
+
+
+def checkpoint_paths(path: str | os.PathLike) -> tuple[Path, Path]:
+    """(weights .safetensors, config .json) for a checkpoint file or folder."""
+    p = Path(path)
+    if p.is_dir():
+        return p / "model.safetensors", p / "model.json"
+    if p.suffix == ".json":
+        return p.with_suffix(".safetensors"), p
+    return p.with_suffix(".safetensors") if p.suffix != ".safetensors" else p, p.with_suffix(".json")
+
+
+def check_safetensors(path: Path) -> None:
+    """Raise InputError unless ``path`` is a readable safetensors file (refuses pickles)."""
+    if not path.is_file():
+        raise InputError(path, "checkpoint weights not found")
+    with open(path, "rb") as fh:
+        head = fh.read(8)
+        if any(head.startswith(m) for m in _PICKLE_MAGIC):
+            raise InputError(path, "is a pickle/torch.save file; only safetensors checkpoints are loaded (pickles can run code)")
+        if len(head) < 8:
+            raise InputError(path, "not a safetensors file (too short)")
+        n = int.from_bytes(head, "little")
+        if n <= 0 or n > 100_000_000 or n + 8 > path.stat().st_size:
+            raise InputError(path, "not a safetensors file (bad header length)")
+        try:
+            json.loads(fh.read(n))
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            raise InputError(path, "not a safetensors file (unreadable header)") from None
+
+
+def read_tensors(path: str | os.PathLike) -> dict[str, Any]:
+    """Load every tensor of a safetensors file (after :func:`check_safetensors`)."""
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    path = Path(path)
+    check_safetensors(path)
+    try:
+        return load_file(str(path))
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise InputError(path, f"unreadable safetensors file ({exc})") from None
+
+
+def write_tensors(tensors: dict[str, Any], path: str | os.PathLike, force: bool = False, metadata: dict[str, str] | None = None) -> Path:
+    """Write tensors atomically as safetensors (contiguous copies, deterministic bytes)."""
+    from safetensors.torch import save_file
+
+    data = {k: v.detach().cpu().contiguous() for k, v in tensors.items()}
+    with atomic_path(path, force=force) as tmp:
+        save_file(data, str(tmp), metadata=metadata)
+    return Path(path)
+
+
+def save_model(model, path: str | os.PathLike, info: dict[str, Any] | None = None, force: bool = False) -> Path:
+    """Save a MotionModel as ``<path>.safetensors`` + ``<path>.json``; returns the weights path.
+
+    Args:
+        model: a :class:`pets_usd.model.MotionModel`.
+        path: the checkpoint file (any suffix is replaced) or a folder (``model.*`` inside).
+        info: extra provenance for the JSON (training data, steps, metrics).
+        force: overwrite existing files.
+
+    Example:
+        >>> import tempfile, torch
+        >>> from pets_usd.model import MotionModel, ModelConfig
+        >>> m = MotionModel(ModelConfig(num_steps=8, code_dim=8, channels=8, hidden=8, time_dim=8))
+        >>> d = tempfile.mkdtemp()
+        >>> w = save_model(m, d + "/m")
+        >>> load_model(w).cfg == m.cfg
+        True
+    """
+    weights, config = checkpoint_paths(path)
+    doc = {"format": FORMAT, "version": FORMAT_VERSION, "model_config": model.cfg.to_dict(), "info": info or {}}
+    write_tensors(model.state_dict(), weights, force=force, metadata={"format": FORMAT})
+    atomic_write_text(config, json.dumps(doc, indent=2, sort_keys=True) + "\n", force=force)
+    return weights
+
+
+def read_config(path: str | os.PathLike) -> dict[str, Any]:
+    """The JSON document of a checkpoint (format checked)."""
+    _, config = checkpoint_paths(path)
+    if not config.is_file():
+        raise InputError(config, "checkpoint config JSON not found (expected beside the .safetensors)")
+    try:
+        doc = json.loads(config.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(config, f"not valid JSON ({exc.__class__.__name__})") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise InputError(config, f"not a {FORMAT} config (missing 'format': '{FORMAT}')")
+    if doc.get("version") != FORMAT_VERSION:
+        raise InputError(config, f"unsupported checkpoint version {doc.get('version')!r} (this build reads {FORMAT_VERSION})")
+    return doc
+
+
+def load_state(model, tensors: dict[str, Any], path: Path) -> None:
+    """Copy tensors into ``model``; InputError on missing/unexpected keys or shape mismatch."""
+    own = model.state_dict()
+    missing = sorted(set(own) - set(tensors))
+    extra = sorted(set(tensors) - set(own))
+    if missing:
+        raise InputError(path, f"missing tensor {missing[0]!r} ({len(missing)} missing): checkpoint does not match its config")
+    if extra:
+        raise InputError(path, f"unexpected tensor {extra[0]!r} ({len(extra)} unexpected): checkpoint does not match its config")
+    for k, v in own.items():
+        if tuple(tensors[k].shape) != tuple(v.shape):
+            raise InputError(path, f"shape mismatch for {k!r}: file has {tuple(tensors[k].shape)}, config expects {tuple(v.shape)}")
+    model.load_state_dict(tensors, strict=True)
+
+
+def load_model(path: str | os.PathLike, device: str = "cpu"):
+    """Load a MotionModel checkpoint (eval mode); clear InputError on any bad file."""
+    from pets_usd.model.config import ModelConfig
+    from pets_usd.model.motion_model import MotionModel
+
+    weights, config = checkpoint_paths(path)
+    doc = read_config(path)
+    try:
+        cfg = ModelConfig.from_dict(doc["model_config"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(config, f"bad model_config ({exc})") from None
+    model = MotionModel(cfg)
+    load_state(model, read_tensors(weights), weights)
+    model.checkpoint_info = doc.get("info", {})
+    return model.to(device).eval()
+
+
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "default"
+
+
+def load_default_model(device: str = "cpu"):
+    """The checkpoint shipped with the package (pets_usd/checkpoints/default/).
+
+    Example:
+        >>> m = load_default_model()  # doctest: +SKIP
+    """
+    if not (DEFAULT_CHECKPOINT / "model.safetensors").is_file():
+        raise PetsError(f"{DEFAULT_CHECKPOINT}: the default checkpoint is not installed")
+    return load_model(DEFAULT_CHECKPOINT, device)

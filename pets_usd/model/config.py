@@ -1,0 +1,93 @@
+"""Configuration of the motion model (Trajectory VAE + Articulation VAE).
+
+Everything the paper (Sec. 3.2) leaves open is chosen here and recorded in the
+checkpoint's JSON, so a checkpoint always says how it was built.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass
+class ModelConfig:
+    """Sizes, representations and loss weights of :class:`pets_usd.model.MotionModel`.
+
+    Paper values: ``kl_trajectory`` 1e-2, ``kl_articulation`` 1e-4, ``cdd_weight`` 0.1,
+    ``time_dim`` 128. Everything else is this project's choice.
+
+    Example:
+        >>> cfg = ModelConfig(num_steps=16, use_cdd=False)
+        >>> ModelConfig.from_dict(cfg.to_dict()) == cfg
+        True
+    """
+
+    # clip shape
+    num_steps: int = 64  # T: clips have T+1 frames G_0..G_T
+    num_joints: int = 25  # J (quad skeleton)
+    fps: float = 30.0
+    num_bg_points: int = 2048  # N_bg (the network works with any N; this is what the data gives)
+    num_limb_points: int = 256  # N_limb
+    # representations (choices where the paper is silent)
+    root_rotation: str = "rot6d"  # dG_t = 6D rotation (first two columns) + translation (9 numbers)
+    joint_rotation: str = "axis_angle_delta"  # A_t = A_0 + std * decoder output (axis-angle, radians)
+    # widths
+    time_dim: int = 128  # tau_t, sinusoidal (the paper's T x 128 time embeddings)
+    fourier_octaves: int = 4  # Fourier features x, sin(2^k pi x), cos(2^k pi x), k < octaves
+    pointnet_widths: tuple[int, ...] = (64, 128, 128)
+    code_dim: int = 128  # width of every condition code (z_bg, z_limb, z_G0, z_fg, z_A0)
+    channels: int = 128  # ConvNet channels over time
+    hidden: int = 256  # MLP hidden width
+    latent_trajectory: int = 32  # dim of z_G
+    latent_articulation: int = 32  # dim of z_A
+    # losses (paper weights)
+    kl_trajectory: float = 1e-2
+    kl_articulation: float = 1e-4
+    cdd_weight: float = 0.1
+    path_weight: float = 1.0  # L1 on accumulated root translations (metres / path_scale_m)
+    path_scale_m: float = 0.1
+    cdd_limb_points: int = 32  # limb points used by L_CDD (strided subset, for CPU speed)
+    cdd_bg_points: int = 512  # background points used by L_CDD (strided subset, for CPU speed)
+    cdd_frame_stride: int = 4  # frames used by L_CDD: t = 0, s, 2s, ..., T
+    # ablation switches (paper Table 1)
+    use_cdd: bool = True  # False: "w/o floating loss"
+    use_dfg: bool = True  # False: "w/o D_fg" (D_fg enters neither encoder nor decoder)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["pointnet_widths"] = list(self.pointnet_widths)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "ModelConfig":
+        """Build from a dict; raises ``ValueError`` naming unknown keys."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown model config keys: {', '.join(unknown)}")
+        d = dict(d)
+        if "pointnet_widths" in d:
+            d["pointnet_widths"] = tuple(int(x) for x in d["pointnet_widths"])
+        cfg = cls(**d)
+        cfg.check()
+        return cfg
+
+    def check(self) -> None:
+        """Raise ``ValueError`` on an inconsistent configuration."""
+        if self.root_rotation != "rot6d":
+            raise ValueError(f"root_rotation must be 'rot6d', got {self.root_rotation!r}")
+        if self.joint_rotation != "axis_angle_delta":
+            raise ValueError(f"joint_rotation must be 'axis_angle_delta', got {self.joint_rotation!r}")
+        if self.num_steps < 4:
+            raise ValueError("num_steps must be >= 4")
+        for name in ("time_dim", "code_dim", "channels", "hidden", "latent_trajectory", "latent_articulation"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive")
+        if self.time_dim % 2:
+            raise ValueError("time_dim must be even")
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True)

@@ -1,0 +1,62 @@
+"""Loss terms: ELBO pieces (L1 reconstruction, KL) and the floating loss L_CDD.
+
+Every function returns one value per sample ([B]), so a batch mean is the same whether the
+batch is split across data-parallel processes or not.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from pets_usd.geometry.chamfer import chamfer
+from pets_usd.geometry.se3 import transform_points
+
+
+def kl_normal(mu: Tensor, logvar: Tensor) -> Tensor:
+    """KL(N(mu, exp(logvar)) || N(0, I)) summed over latent dims: mu, logvar [B, Z] -> [B].
+
+    Example:
+        >>> float(kl_normal(torch.zeros(1, 4), torch.zeros(1, 4))[0])
+        0.0
+    """
+    return 0.5 * (mu.square() + logvar.exp() - 1.0 - logvar).sum(dim=-1)
+
+
+def l1(pred: Tensor, target: Tensor) -> Tensor:
+    """Mean absolute error per sample: [B, ...] -> [B]."""
+    return (pred - target).abs().flatten(1).mean(dim=1)
+
+
+def limb_chamfer(g: Tensor, p_limb: Tensor, p_bg: Tensor) -> Tensor:
+    """Chamfer(G_t P_limb, P_bg) per frame: g [B, F, 4, 4], p_limb [B, N, 3], p_bg [B, M, 3] -> [B, F].
+
+    Uses the foundation's one-directional Chamfer (mean nearest distance, limb -> background).
+    """
+    posed = transform_points(g, p_limb[:, None].expand(-1, g.shape[1], -1, -1))  # [B, F, N, 3]
+    return chamfer(posed, p_bg[:, None].expand(-1, g.shape[1], -1, -1))
+
+
+def floating_loss(g_gt: Tensor, g_pred: Tensor, p_limb: Tensor, p_bg: Tensor, frame_stride: int = 1) -> Tensor:
+    """The paper's L_CDD = 1/T sum_t |Chamfer(G_t^GT P_limb, P_bg) - Chamfer(G_t^pred P_limb, P_bg)|.
+
+    Args:
+        g_gt, g_pred: root poses [B, T+1, 4, 4].
+        p_limb: limb vertices [B, N, 3] (canonical frame); p_bg: background points [B, M, 3].
+        frame_stride: use frames 0, s, 2s, ... (a CPU-speed choice; 1 = every frame).
+
+    Returns:
+        [B], zero when the prediction equals the ground truth, growing as the limbs float away.
+
+    Example:
+        >>> import torch
+        >>> g = torch.eye(4).expand(1, 3, 4, 4)
+        >>> pts = torch.rand(1, 10, 3)
+        >>> float(floating_loss(g, g, pts, pts)[0])
+        0.0
+    """
+    idx = torch.arange(0, g_gt.shape[1], frame_stride, device=g_gt.device)
+    with torch.no_grad():
+        c_gt = limb_chamfer(g_gt[:, idx], p_limb, p_bg)
+    c_pred = limb_chamfer(g_pred[:, idx], p_limb, p_bg)
+    return (c_gt - c_pred).abs().mean(dim=1)

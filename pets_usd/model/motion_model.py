@@ -1,0 +1,208 @@
+"""The motion model: Trajectory VAE + Articulation VAE, trained jointly, sampled in sequence."""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import torch
+from torch import Tensor, nn
+
+from pets_usd.geometry.se3 import invert_rigid, rigid_from_9d, rigid_to_9d
+from pets_usd.model.articulation_vae import ArticulationVAE
+from pets_usd.model.config import ModelConfig
+from pets_usd.model.losses import floating_loss, kl_normal, l1
+from pets_usd.model.trajectory_vae import TrajectoryVAE
+
+IDENTITY_9D = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def compose_steps(g0: Tensor, dg: Tensor) -> Tensor:
+    """Root poses from a start pose and relative steps: G_t = G_{t-1} @ dG_t.
+
+    Args:
+        g0: [B, 4, 4]; dg: [B, T, 9] (6D rotation + translation, re-orthonormalised).
+
+    Returns:
+        [B, T+1, 4, 4].
+    """
+    steps = rigid_from_9d(dg)
+    out = [g0]
+    for t in range(dg.shape[1]):
+        out.append(out[-1] @ steps[:, t])
+    return torch.stack(out, dim=1)
+
+
+def relative_steps(g: Tensor) -> Tensor:
+    """dG_t = inv(G_{t-1}) @ G_t as 9D: g [B, T+1, 4, 4] -> [B, T, 9]."""
+    return rigid_to_9d(invert_rigid(g[:, :-1]) @ g[:, 1:])
+
+
+class MotionModel(nn.Module):
+    """Trajectory VAE + Articulation VAE with the data statistics they were trained on.
+
+    Example:
+        >>> cfg = ModelConfig(num_steps=8, pointnet_widths=(8,), code_dim=8, channels=8, hidden=16, time_dim=8)
+        >>> m = MotionModel(cfg)
+        >>> cond = {"p_bg": torch.rand(100, 3), "p_limb": torch.rand(20, 3), "d_fg": torch.tensor([0.2])}
+        >>> g, a = m.sample(cond, 3, torch.Generator().manual_seed(0))
+        >>> tuple(g.shape), tuple(a.shape)
+        ((3, 9, 4, 4), (3, 9, 25, 3))
+    """
+
+    def __init__(self, cfg: ModelConfig | None = None):
+        super().__init__()
+        self.cfg = cfg = cfg or ModelConfig()
+        cfg.check()
+        self.trajectory = TrajectoryVAE(cfg)
+        self.articulation = ArticulationVAE(cfg)
+        J3 = cfg.num_joints * 3
+        self.register_buffer("dg_mean", torch.tensor(IDENTITY_9D))
+        self.register_buffer("dg_std", torch.ones(9))
+        self.register_buffer("a_std", torch.ones(J3))
+
+    # ---- statistics ---------------------------------------------------------------------------
+    @torch.no_grad()
+    def set_statistics(self, dg: Tensor, a: Tensor) -> None:
+        """Set normalisation from training data: dg [N, T, 9], a [N, T+1, J, 3]."""
+        flat = dg.reshape(-1, 9).double()
+        self.dg_mean.copy_(flat.mean(0).float())
+        self.dg_std.copy_(flat.std(0).clamp_min(1e-3).float())
+        delta = (a[:, 1:] - a[:, :1]).reshape(-1, self.cfg.num_joints * 3).double()
+        self.a_std.copy_(delta.std(0).clamp_min(1e-2).float())
+
+    def _norm_dg(self, dg: Tensor) -> Tensor:
+        return (dg - self.dg_mean) / self.dg_std
+
+    def _denorm_dg(self, x: Tensor) -> Tensor:
+        return x * self.dg_std + self.dg_mean
+
+    def _traj_features(self, g: Tensor) -> Tensor:
+        """[G_t 9D, normalised dG_t 9D] per frame, dG_0 = identity: g [B, T+1, 4, 4] -> [B, T+1, 18]."""
+        dg = self._norm_dg(relative_steps(g))
+        ident = self._norm_dg(self.dg_mean.new_tensor(IDENTITY_9D)).expand(g.shape[0], 1, 9)
+        return torch.cat([rigid_to_9d(g), torch.cat([ident, dg], dim=1)], dim=-1)
+
+    @staticmethod
+    def _strided_subset(points: Tensor, k: int) -> Tensor:
+        """At most k points of [B, N, 3], evenly strided (deterministic)."""
+        return points[:, :: max(1, points.shape[1] // k)][:, :k]
+
+    # ---- training -----------------------------------------------------------------------------
+    def forward(self, batch: Mapping[str, Tensor], eps_g: Tensor | None = None, eps_a: Tensor | None = None) -> dict[str, Tensor]:
+        """Loss terms for a batch (see the batch contract in pets_usd.data).
+
+        Args:
+            batch: "p_bg" [B, N_bg, 3], "p_limb" [B, N_limb, 3], "d_fg" [B, 1], "g" [B, T+1, 4, 4],
+                "a" [B, T+1, J, 3] (and "dg" [B, T, 9]; recomputed from "g" if absent).
+            eps_g, eps_a: reparameterisation noise [B, Z_G], [B, Z_A]; None uses the posterior mean.
+
+        Returns:
+            dict with "loss" (scalar) and per-term batch means ("recon_dg", "path", "kl_g", "cdd",
+            "recon_a", "kl_a"), plus "g_pred" [B, T+1, 4, 4] and "a_pred" [B, T+1, J, 3].
+        """
+        cfg = self.cfg
+        g, a = batch["g"], batch["a"]
+        B = g.shape[0]
+        dg = batch["dg"] if "dg" in batch else relative_steps(g)
+        cond = self.trajectory.conditions(batch["p_bg"], batch["p_limb"], batch["d_fg"], rigid_to_9d(g[:, 0]))
+        dg_n = self._norm_dg(dg)
+        mu_g, lv_g = self.trajectory.encode(dg_n, cond)
+        z_g = mu_g if eps_g is None else mu_g + eps_g * (0.5 * lv_g).exp()
+        dg_hat_n = self.trajectory.decode(z_g, cond)
+        g_pred = compose_steps(g[:, 0], self._denorm_dg(dg_hat_n))
+        recon_dg = l1(dg_hat_n, dg_n)
+        path = l1(g_pred[:, 1:, :3, 3], g[:, 1:, :3, 3]) / cfg.path_scale_m
+        kl_g = kl_normal(mu_g, lv_g)
+        loss_g = recon_dg + cfg.path_weight * path + cfg.kl_trajectory * kl_g
+        if cfg.use_cdd:
+            cdd = floating_loss(
+                g,
+                g_pred,
+                self._strided_subset(batch["p_limb"], cfg.cdd_limb_points),
+                self._strided_subset(batch["p_bg"], cfg.cdd_bg_points),
+                cfg.cdd_frame_stride,
+            )
+            loss_g = loss_g + cfg.cdd_weight * cdd
+        else:
+            cdd = torch.zeros(B, device=g.device)
+        # articulation VAE, conditioned on the ground-truth trajectory (teacher forcing)
+        J3 = cfg.num_joints * 3
+        a_flat = a.reshape(B, a.shape[1], J3)
+        z_traj = self.articulation.trajectory_codes(self._traj_features(g))
+        z_a0 = self.articulation.mlp_a0(a_flat[:, 0])
+        delta_n = (a_flat[:, 1:] - a_flat[:, :1]) / self.a_std
+        mu_a, lv_a = self.articulation.encode(delta_n, z_traj, z_a0)
+        z_a = mu_a if eps_a is None else mu_a + eps_a * (0.5 * lv_a).exp()
+        delta_hat = self.articulation.decode(z_a, z_traj, z_a0)
+        recon_a = l1(delta_hat, delta_n)
+        kl_a = kl_normal(mu_a, lv_a)
+        loss_a = recon_a + cfg.kl_articulation * kl_a
+        a_pred = torch.cat([a_flat[:, :1], a_flat[:, :1] + delta_hat * self.a_std], dim=1).reshape(a.shape)
+        loss = (loss_g + loss_a).mean()
+        return {
+            "loss": loss,
+            "recon_dg": recon_dg.mean(),
+            "path": path.mean(),
+            "kl_g": kl_g.mean(),
+            "cdd": cdd.mean(),
+            "recon_a": recon_a.mean(),
+            "kl_a": kl_a.mean(),
+            "g_pred": g_pred,
+            "a_pred": a_pred,
+        }
+
+    # ---- inference ----------------------------------------------------------------------------
+    def decode_articulation(self, g: Tensor, a0: Tensor, z_a: Tensor) -> Tensor:
+        """A_0..A_T from a trajectory g [B, T+1, 4, 4], a0 [B, J, 3] and z_A [B, Z_A] -> [B, T+1, J, 3]."""
+        B, J = a0.shape[0], self.cfg.num_joints
+        a0f = a0.reshape(B, J * 3)
+        z_traj = self.articulation.trajectory_codes(self._traj_features(g))
+        z_a0 = self.articulation.mlp_a0(a0f)
+        delta = self.articulation.decode(z_a, z_traj, z_a0) * self.a_std
+        return torch.cat([a0f[:, None], a0f[:, None] + delta], dim=1).reshape(B, -1, J, 3)
+
+    @torch.no_grad()
+    def reconstruct(self, batch: Mapping[str, Tensor]) -> tuple[Tensor, Tensor]:
+        """Posterior-mean reconstruction of a batch -> (g [B, T+1, 4, 4], a [B, T+1, J, 3])."""
+        out = self.forward(batch)
+        return out["g_pred"], out["a_pred"]
+
+    @torch.no_grad()
+    def sample(self, conditions: Mapping[str, Tensor], num_samples: int = 1, generator: torch.Generator | None = None) -> tuple[Tensor, Tensor]:
+        """Generate motions for one set of conditions.
+
+        Args:
+            conditions: "p_bg" [N_bg, 3], "p_limb" [N_limb, 3], "d_fg" [1] (metres), optional
+                "g0" [4, 4] (start pose in the frame of p_bg; default identity) and "a0" [J, 3]
+                (default rest). A leading batch axis of 1 is accepted on each.
+            num_samples: N.
+            generator: torch.Generator for the latent draws (fixed seed -> identical output).
+
+        Returns:
+            (g [N, T+1, 4, 4] with g[:, 0] = g0, a [N, T+1, J, 3] with a[:, 0] = a0).
+        """
+        cfg = self.cfg
+        dev = self.dg_mean.device
+
+        def one(name: str, shape: tuple[int, ...], default: Tensor | None = None) -> Tensor:
+            x = conditions.get(name)
+            if x is None:
+                if default is None:
+                    raise KeyError(f"sample(): missing condition {name!r}")
+                x = default
+            x = torch.as_tensor(x, dtype=torch.float32, device=dev)
+            if x.dim() == len(shape):
+                x = x[None]
+            return x.expand((num_samples,) + tuple(x.shape[1:]))
+
+        p_bg = one("p_bg", (0, 3))
+        p_limb = one("p_limb", (0, 3))
+        d_fg = one("d_fg", (1,)).reshape(num_samples, 1)
+        g0 = one("g0", (4, 4), torch.eye(4))
+        a0 = one("a0", (cfg.num_joints, 3), torch.zeros(cfg.num_joints, 3))
+        z_g = torch.randn(num_samples, cfg.latent_trajectory, generator=generator).to(dev)
+        z_a = torch.randn(num_samples, cfg.latent_articulation, generator=generator).to(dev)
+        cond = self.trajectory.conditions(p_bg, p_limb, d_fg, rigid_to_9d(g0))
+        g = compose_steps(g0, self._denorm_dg(self.trajectory.decode(z_g, cond)))
+        a = self.decode_articulation(g, a0, z_a)
+        return g, a

@@ -1,0 +1,185 @@
+"""Cameras: UsdGeom.Camera -> Mitsuba perspective sensor, and automatic framing.
+
+USD cameras look down -Z with +X right; Mitsuba's sensors look down +Z with +X
+to the left, so ``to_world = usd_camera_to_world @ Scale(-1, 1, -1)`` (column
+vectors). Scale and shear in the USD transform are removed (Mitsuba sensors need
+a rigid transform). The field of view is USD's horizontal one (``fov_axis='x'``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pxr import Gf, Usd, UsdGeom
+
+from pets_usd.errors import PetsError
+from pets_usd.render.meshes import TRAVERSAL, gf_to_numpy
+
+
+@dataclass
+class CameraPose:
+    """A pinhole camera in world space (stage units).
+
+    Attributes:
+        to_world: column-vector rigid transform [4, 4] of the USD camera (looks down its -Z).
+        fov_x: horizontal field of view, degrees.
+        near, far: clipping distances (stage units).
+        source: the USD camera path, or ``"auto"``.
+    """
+
+    to_world: np.ndarray
+    fov_x: float = 40.0
+    near: float = 0.01
+    far: float = 1e4
+    source: str = "auto"
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.to_world[:3, 3]
+
+    @property
+    def forward(self) -> np.ndarray:
+        return -self.to_world[:3, 2]
+
+    def mitsuba_matrix(self) -> list[list[float]]:
+        """The sensor's ``to_world`` as nested lists (column-vector convention)."""
+        return (self.to_world @ np.diag([-1.0, 1.0, -1.0, 1.0])).tolist()
+
+
+def _rigid(col: np.ndarray) -> np.ndarray:
+    """Orthonormalise the rotation part of a column-vector 4x4 (keeps handedness of a proper rotation)."""
+    out = np.eye(4)
+    u, _, vt = np.linalg.svd(col[:3, :3])
+    r = u @ vt
+    if np.linalg.det(r) < 0:
+        u[:, -1] *= -1
+        r = u @ vt
+    out[:3, :3] = r
+    out[:3, 3] = col[:3, 3]
+    return out
+
+
+def usd_camera(stage: Usd.Stage, path: str, time: float) -> CameraPose:
+    """The pose and lens of the UsdGeom.Camera at ``path`` at ``time``."""
+    prim = stage.GetPrimAtPath(path)
+    if not prim or not prim.IsA(UsdGeom.Camera):
+        raise PetsError(f"{stage.GetRootLayer().identifier}: no UsdGeom.Camera at {path}")
+    gf: Gf.Camera = UsdGeom.Camera(prim).GetCamera(Usd.TimeCode(time))
+    col = gf_to_numpy(gf.transform).T
+    clip = gf.clippingRange
+    return CameraPose(_rigid(col), float(gf.GetFieldOfView(Gf.Camera.FOVHorizontal)), float(clip.min), float(clip.max), path)
+
+
+def stage_cameras(stage: Usd.Stage) -> list[str]:
+    """Paths of every camera on the stage, in traversal order."""
+    return [str(p.GetPath()) for p in stage.Traverse(TRAVERSAL) if p.IsA(UsdGeom.Camera)]
+
+
+def camera_varies(stage: Usd.Stage, path: str) -> bool:
+    """Whether the camera's transform or lens might change over time."""
+    prim = stage.GetPrimAtPath(path)
+    p = prim
+    while p and not p.IsPseudoRoot():
+        x = UsdGeom.Xformable(p)
+        if x and x.TransformMightBeTimeVarying():
+            return True
+        p = p.GetParent()
+    cam = UsdGeom.Camera(prim)
+    return any(a.ValueMightBeTimeVarying() for a in (cam.GetFocalLengthAttr(), cam.GetHorizontalApertureAttr()))
+
+
+def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Column-vector camera-to-world [4, 4] of a USD-style camera (looks down -Z) at ``target``.
+
+    Example:
+        >>> m = look_at(np.array([0, 0, 5.0]), np.zeros(3), np.array([0, 1.0, 0]))
+        >>> (-m[:3, 2]).round(6).tolist()
+        [0.0, 0.0, -1.0]
+    """
+    f = np.asarray(target, float) - np.asarray(eye, float)
+    f = f / max(np.linalg.norm(f), 1e-12)
+    up = np.asarray(up, float)
+    r = np.cross(f, up)
+    if np.linalg.norm(r) < 1e-8:
+        r = np.cross(f, np.roll(up, 1))
+    r = r / np.linalg.norm(r)
+    u = np.cross(r, f)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = r, u, -f, eye
+    return m
+
+
+@dataclass
+class FramingConfig:
+    """How :func:`frame_path` places the automatic camera.
+
+    Attributes:
+        fov_x: horizontal field of view, degrees.
+        azimuth: degrees from the subject's front towards its left (45 = three-quarter view).
+        elevation: degrees above the horizon.
+        margin: extra room around the subject's whole path (1 = tight).
+        min_radius_m: the framed sphere is never smaller than this (metres), so
+            a subject that barely moves still shows its surroundings.
+    """
+
+    fov_x: float = 40.0
+    azimuth: float = 45.0
+    elevation: float = 22.0
+    margin: float = 1.35
+    min_radius_m: float = 0.6
+
+
+def frame_path(
+    bounds_min: np.ndarray,
+    bounds_max: np.ndarray,
+    front: np.ndarray,
+    up: np.ndarray,
+    aspect: float,
+    meters_per_unit: float = 1.0,
+    config: FramingConfig | None = None,
+    free_distance=None,
+) -> CameraPose:
+    """A three-quarter-view camera that sees the whole box ``[bounds_min, bounds_max]``.
+
+    Args:
+        bounds_min, bounds_max: world box of the subject over all frames [3].
+        front: the subject's facing direction [3] (world).
+        up: the stage's up axis [3].
+        aspect: image width / height.
+        free_distance: optional ``f(origin[3], direction[3]) -> float`` giving the
+            distance to the nearest scene surface along a ray; used to keep the
+            camera out of walls by trying other azimuths, then moving closer.
+    """
+    cfg = config or FramingConfig()
+    lo, hi = np.asarray(bounds_min, float), np.asarray(bounds_max, float)
+    centre = (lo + hi) / 2.0
+    radius = max(float(np.linalg.norm(hi - lo)) / 2.0, cfg.min_radius_m / meters_per_unit) * cfg.margin
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    front = np.asarray(front, float) - np.dot(front, up) * up
+    if np.linalg.norm(front) < 1e-8:
+        front = np.cross(up, np.roll(up, 1))
+    front = front / np.linalg.norm(front)
+    left = np.cross(up, front)
+    fov_x = math.radians(cfg.fov_x)
+    fov_y = 2.0 * math.atan(math.tan(fov_x / 2.0) / max(aspect, 1e-6))
+    distance = radius / math.sin(min(fov_x, fov_y) / 2.0)
+    # Aim a little below the centre of the path so that the floor under it shows.
+    target = centre - up * radius * 0.1
+    el = math.radians(cfg.elevation)
+    best = None
+    for az_deg in (cfg.azimuth, -cfg.azimuth, 180 - cfg.azimuth, cfg.azimuth - 180, 0.0, 90.0, -90.0, 180.0):
+        az = math.radians(az_deg)
+        d = math.cos(el) * (math.cos(az) * front + math.sin(az) * left) + math.sin(el) * up
+        d = d / np.linalg.norm(d)
+        free = math.inf if free_distance is None else float(free_distance(target + d * radius, d)) + radius
+        if free >= distance:
+            best = (distance, d)
+            break
+        if best is None or free > best[0]:
+            best = (free * 0.9, d)
+    dist, d = best
+    eye = target + d * dist
+    far = (dist + radius) * 20.0
+    return CameraPose(look_at(eye, target, up), cfg.fov_x, near=max(dist * 1e-3, 1e-4), far=far, source="auto")

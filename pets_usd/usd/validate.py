@@ -1,0 +1,58 @@
+"""Run every pxr.UsdValidation validator on a stage or layer file."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from pxr import Usd, UsdValidation
+
+
+@dataclass(frozen=True)
+class ValidationIssue:
+    """One validation error: the validator's identifier, its message and the prim paths at fault."""
+
+    identifier: str
+    message: str
+    sites: tuple[str, ...]
+
+    def __str__(self) -> str:
+        where = ", ".join(self.sites) or "<stage>"
+        return f"{where}: {self.identifier}: {self.message}"
+
+
+_CONTEXT = None
+
+
+def _context() -> "UsdValidation.ValidationContext":
+    global _CONTEXT
+    if _CONTEXT is None:
+        registry = UsdValidation.ValidationRegistry()
+        _CONTEXT = UsdValidation.ValidationContext(registry.GetOrLoadAllValidators())
+    return _CONTEXT
+
+
+def validate_layer(path_or_stage) -> list[ValidationIssue]:
+    """Validation errors (warnings and infos are not errors) of a stage or a USD file.
+
+    Example:
+        >>> from pxr import Usd, UsdGeom
+        >>> stage = Usd.Stage.CreateInMemory()
+        >>> _ = UsdGeom.Xform.Define(stage, "/A")
+        >>> any("defaultPrim" in i.message for i in validate_layer(stage))
+        True
+    """
+    if isinstance(path_or_stage, Usd.Stage):
+        stage = path_or_stage
+    else:
+        from pets_usd.usd.asset import open_stage
+
+        stage = open_stage(os.fspath(path_or_stage))
+    issues = []
+    for err in _context().Validate(stage):
+        if err.GetType() != UsdValidation.ValidationErrorType.Error:
+            continue
+        sites = tuple(str(s.GetPrim().GetPath()) if s.GetPrim() else str(s.GetProperty().GetPath()) if s.GetProperty() else ""
+                      for s in err.GetSites())
+        issues.append(ValidationIssue(str(err.GetIdentifier()), err.GetMessage(), tuple(s for s in sites if s)))
+    return issues
