@@ -1,0 +1,121 @@
+"""Shapes and gradients of every module of the motion model."""
+
+from __future__ import annotations
+
+import torch
+
+from pets_usd.model.articulation_vae import ArticulationVAE
+from pets_usd.model.embeddings import FourierEmbedding, TemporalConv, time_embedding
+from pets_usd.model.motion_model import MotionModel, compose_steps, relative_steps
+from pets_usd.model.pointnet import PointNet
+from pets_usd.model.trajectory_vae import TrajectoryVAE
+from tests.model.conftest import stack, synthetic_clip, tiny_config
+
+
+def _grads_flow(module, loss):
+    loss.backward()
+    params = [p for p in module.parameters() if p.requires_grad]
+    assert params
+    missing = [n for n, p in module.named_parameters() if p.grad is None or not torch.isfinite(p.grad).all()]
+    assert not missing, missing
+    assert any(p.grad.abs().sum() > 0 for p in params)
+
+
+def test_pointnet_shape_grad_and_order_invariance():
+    net = PointNet((8, 16), 12)
+    pts = torch.randn(3, 50, 3, requires_grad=True)
+    out = net(pts)
+    assert out.shape == (3, 12)
+    perm = torch.randperm(50)
+    assert torch.allclose(net(pts[:, perm]), out, atol=1e-6)
+    _grads_flow(net, out.square().sum())
+    assert pts.grad is not None and pts.grad.abs().sum() > 0
+
+
+def test_fourier_and_time_embeddings():
+    e = FourierEmbedding(9, 3)
+    x = torch.randn(2, 7, 9)
+    y = e(x)
+    assert y.shape == (2, 7, 9 * 7) and torch.equal(y[..., :9], x)
+    tau = time_embedding(65, 128)
+    assert tau.shape == (65, 128)
+    assert torch.unique(tau, dim=0).shape[0] == 65  # every frame distinct
+
+
+def test_temporal_conv_shapes_and_grads():
+    tc = TemporalConv(8, blocks=2, downsample=2)
+    x = torch.randn(2, 16, 8, requires_grad=True)
+    y = tc(x)
+    assert y.shape == (2, 4, 8)
+    _grads_flow(tc, y.sum())
+
+
+def test_trajectory_vae_shapes_and_grads():
+    cfg = tiny_config()
+    vae = TrajectoryVAE(cfg)
+    b = stack([synthetic_clip(i) for i in range(2)])
+    cond = vae.conditions(b["p_bg"], b["p_limb"], b["d_fg"], torch.randn(2, 9))
+    assert cond.shape == (2, 4 * cfg.code_dim)
+    mu, lv = vae.encode(b["dg"], cond)
+    assert mu.shape == lv.shape == (2, cfg.latent_trajectory)
+    out = vae.decode(mu + lv.exp(), cond)
+    assert out.shape == (2, cfg.num_steps, 9)
+    _grads_flow(vae, out.square().sum())
+
+
+def test_trajectory_vae_without_dfg_has_smaller_condition():
+    cfg = tiny_config(use_dfg=False)
+    vae = TrajectoryVAE(cfg)
+    assert vae.mlp_fg is None and vae.cond_dim == 3 * cfg.code_dim
+
+
+def test_articulation_vae_shapes_and_grads():
+    cfg = tiny_config()
+    vae = ArticulationVAE(cfg)
+    T, J = cfg.num_steps, cfg.num_joints
+    zg = vae.trajectory_codes(torch.randn(2, T + 1, 18))
+    za0 = vae.mlp_a0(torch.randn(2, J * 3))
+    mu, lv = vae.encode(torch.randn(2, T, J * 3), zg, za0)
+    assert mu.shape == (2, cfg.latent_articulation)
+    out = vae.decode(mu + lv.exp(), zg, za0)
+    assert out.shape == (2, T, J * 3)
+    _grads_flow(vae, out.square().sum())
+
+
+def test_compose_and_relative_steps_are_inverse():
+    b = stack([synthetic_clip(i) for i in range(3)])
+    dg = relative_steps(b["g"])
+    assert torch.allclose(dg, b["dg"], atol=1e-5)
+    assert torch.allclose(compose_steps(b["g"][:, 0], dg), b["g"], atol=1e-4)
+
+
+def test_motion_model_forward_all_terms_and_grads():
+    cfg = tiny_config()
+    m = MotionModel(cfg)
+    b = stack([synthetic_clip(i) for i in range(4)])
+    m.set_statistics(b["dg"], b["a"])
+    out = m(b, torch.randn(4, cfg.latent_trajectory), torch.randn(4, cfg.latent_articulation))
+    for k in ("loss", "recon_dg", "path", "kl_g", "cdd", "recon_a", "kl_a"):
+        assert out[k].dim() == 0 and torch.isfinite(out[k]), k
+    assert out["cdd"] > 0
+    assert out["g_pred"].shape == b["g"].shape and out["a_pred"].shape == b["a"].shape
+    assert torch.equal(out["a_pred"][:, 0], b["a"][:, 0])
+    _grads_flow(m, out["loss"])
+
+
+def test_sample_shapes_start_pose_and_determinism():
+    cfg = tiny_config()
+    m = MotionModel(cfg).eval()
+    c = synthetic_clip(0)
+    g0 = c["g"][3]
+    a0 = c["a"][0]
+    cond = {"p_bg": c["p_bg"], "p_limb": c["p_limb"], "d_fg": c["d_fg"], "g0": g0, "a0": a0}
+    g1, a1 = m.sample(cond, 5, torch.Generator().manual_seed(3))
+    g2, a2 = m.sample(cond, 5, torch.Generator().manual_seed(3))
+    assert g1.shape == (5, cfg.num_steps + 1, 4, 4) and a1.shape == (5, cfg.num_steps + 1, 25, 3)
+    assert torch.equal(g1, g2) and torch.equal(a1, a2)
+    assert torch.allclose(g1[:, 0], g0.expand(5, 4, 4)) and torch.allclose(a1[:, 0], a0.expand(5, 25, 3))
+    r = g1[..., :3, :3]
+    assert torch.allclose(r @ r.transpose(-1, -2), torch.eye(3).expand_as(r), atol=1e-4)
+    g3, _ = m.sample(cond, 5, torch.Generator().manual_seed(4))
+    assert not torch.equal(g1, g3)
