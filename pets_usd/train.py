@@ -380,7 +380,7 @@ def train(
         if train_cfg.grad_clip > 0:
             torch.nn.utils.clip_grad_norm_(model.parameters(), train_cfg.grad_clip)
         opt.step()
-        last = {k: float(out[k]) for k in LOSS_KEYS}
+        last = {k: float(out[k].detach()) for k in LOSS_KEYS}
         bar.update(1)
         bar.set_postfix(loss=f"{last['loss']:.3f}", cdd=f"{last['cdd']:.4f}")
         done = step + 1

@@ -1,0 +1,83 @@
+"""Motion metrics on hand-made motions with known answers."""
+
+from __future__ import annotations
+
+import torch
+
+from pets_usd import metrics
+
+
+def _floor(n=41):
+    xs = torch.linspace(-1, 1, n)
+    gx, gz = torch.meshgrid(xs, xs, indexing="ij")
+    return torch.stack([gx.flatten(), torch.zeros(n * n), gz.flatten()], -1)
+
+
+def _path(F=10, speed=0.0, height=0.0):
+    g = torch.eye(4).repeat(F, 1, 1)
+    g[:, 2, 3] = torch.arange(F) * speed
+    g[:, 1, 3] = height
+    return g
+
+
+def test_recon_and_diversity_l1():
+    a, b = _path(), _path(height=0.3)
+    assert abs(metrics.recon_l1(b, a) - 0.1) < 1e-6
+    mask = torch.zeros(10, dtype=torch.bool)
+    mask[:5] = True
+    b[5:, 0, 3] = 9.0
+    assert abs(metrics.recon_l1(b, a, mask) - 0.1) < 1e-6  # masked frames ignored
+    s = torch.stack([_path(height=0.3), _path(height=-0.6)])
+    assert abs(metrics.diversity_l1(s, a) - 0.15) < 1e-6
+
+
+def test_floating_error_grows_with_height_and_ignores_jumps():
+    bg = _floor()
+    limb = torch.zeros(1, 3)
+    low = metrics.floating_error(_path()[None], limb, bg)
+    high = metrics.floating_error(_path(height=0.2)[None], limb, bg)
+    assert low < 1e-3 and abs(high - 0.2) < 1e-3
+    g = _path()[None].clone()
+    g[0, 3:5, 1, 3] = 0.5  # a jump
+    jump = torch.zeros(10, dtype=torch.bool)
+    jump[3:5] = True
+    assert metrics.floating_error(g, limb, bg, ~jump) < 1e-3
+    assert metrics.floating_error(g, limb, bg) > 0.05
+
+
+def test_signed_heights_split_penetration_from_floating():
+    bg = _floor()
+    pts = torch.tensor([[0.0, 0.1, 0.0], [0.0, -0.07, 0.0]])
+    h = metrics.signed_heights(pts, bg)
+    assert torch.allclose(h, torch.tensor([0.1, -0.07]), atol=1e-4)
+    pen, flo = metrics.penetration_floating(torch.tensor([0.1, -0.07, 0.0, 0.0]))
+    assert abs(pen - 0.0175) < 1e-6 and abs(flo - 0.025) < 1e-6
+
+
+def test_skating_ratio():
+    F = 10
+    paws = torch.zeros(F, 1, 3)
+    heights = torch.zeros(F, 1)
+    assert metrics.skating_ratio(paws, heights, 30.0) == 0.0  # planted paw
+    paws[:, 0, 0] = torch.arange(F) * 0.05  # 1.5 m/s while in contact
+    assert metrics.skating_ratio(paws, heights, 30.0) == 1.0
+    assert metrics.skating_ratio(paws, heights + 0.2, 30.0) == 0.0  # in the air: no contact
+
+
+def test_jerk_zero_for_constant_velocity_and_known_for_cubic():
+    t = torch.arange(12, dtype=torch.float64) / 30.0
+    lin = torch.stack([t, 0 * t, 0 * t], -1)[:, None]
+    assert metrics.jerk(lin, 30.0) < 1e-6
+    cub = torch.stack([t**3, 0 * t, 0 * t], -1)[:, None]
+    assert abs(metrics.jerk(cub, 30.0) - 6.0) < 1e-6  # d3/dt3 t^3 = 6
+
+
+def test_apd_and_min_ade():
+    a = torch.zeros(5, 2, 3)
+    b = torch.ones(5, 2, 3)
+    s = torch.stack([a, b, a])
+    expected = (3**0.5 + 0 + 3**0.5) / 3
+    assert abs(metrics.apd(s) - expected) < 1e-6
+    assert metrics.apd(s[:1]) == 0.0
+    assert metrics.min_ade(s, b) == 0.0
+    assert abs(metrics.min_ade(torch.stack([a]), b) - 3**0.5) < 1e-6
