@@ -1,0 +1,97 @@
+import numpy as np
+import pytest
+from pxr import Sdf, Usd, UsdGeom, UsdSkel
+
+from pets_usd.geometry.rotations import axis_angle_to_matrix
+from pets_usd.skinning import pose_points
+from pets_usd.species.template import default_cat
+from pets_usd.usd.animation import read_animation, write_animation
+from pets_usd.usd.asset import write_cat_asset
+from pets_usd.usd.schema import Provenance, read_provenance
+from pets_usd.usd.shot import write_shot
+from pets_usd.usd.stage import StageFrame
+from pets_usd.usd.validate import validate_layer
+from tests.foundation_helpers import random_motion
+
+
+@pytest.fixture(scope="module")
+def asset(tmp_path_factory):
+    path = tmp_path_factory.mktemp("asset") / "cat.usda"
+    return write_cat_asset(default_cat(), path)
+
+
+def _compose(tmp_path, anim, asset, frame):
+    scene = tmp_path / "room.usda"
+    stage = Usd.Stage.CreateNew(str(scene))
+    UsdGeom.Xform.Define(stage, "/Room")
+    stage.SetDefaultPrim(stage.GetPrimAtPath("/Room"))
+    UsdGeom.SetStageUpAxis(stage, frame.up_axis)
+    UsdGeom.SetStageMetersPerUnit(stage, frame.meters_per_unit)
+    stage.Save()
+    return write_shot(tmp_path / "shot.usda", scene, asset, {"sample_0": anim}, frame, 30.0, 0, 59)
+
+
+@pytest.mark.parametrize("frame", [StageFrame("Y", 1.0), StageFrame("Z", 0.01)], ids=["y_m", "z_cm"])
+def test_motion_round_trip_through_usd(tmp_path, asset, frame):
+    motion = random_motion(60)
+    prov = Provenance(model_id="test", seed=7, source="unit", start_pose=motion.root[0])
+    anim = write_animation(motion, tmp_path / "anim.usda", default_cat().skeleton, frame=frame, provenance=prov)
+    assert validate_layer(anim) == []
+    shot = _compose(tmp_path, anim, asset, frame)
+    assert validate_layer(shot) == []
+    back = read_animation(shot)
+    assert back.fps == 30.0 and back.num_frames == 60 and back.labels == motion.labels
+    np.testing.assert_allclose(back.root, motion.root, atol=1e-6)
+    np.testing.assert_allclose(axis_angle_to_matrix(back.so3), axis_angle_to_matrix(motion.so3), atol=1e-6)
+    stage = Usd.Stage.Open(str(shot))
+    anim_prim = stage.GetPrimAtPath("/Shot/Cat/Motion")
+    assert anim_prim.IsA(UsdSkel.Animation)
+    got = read_provenance(anim_prim)
+    assert got.seed == 7 and got.model_id == "test"
+    np.testing.assert_allclose(got.start_pose, motion.root[0])
+
+
+def test_all_components_time_sampled_and_layer_has_only_overs_on_asset(tmp_path):
+    motion = random_motion(5)
+    path = write_animation(motion, tmp_path / "anim.usda", default_cat().skeleton)
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    assert layer.GetPrimAtPath("/Cat").specifier == Sdf.SpecifierOver
+    assert layer.GetPrimAtPath("/Cat/Skel").specifier == Sdf.SpecifierOver
+    for name in ("translations", "rotations", "scales"):
+        assert layer.ListTimeSamplesForPath(f"/Cat/Motion.{name}") == [0, 1, 2, 3, 4]
+    stage = Usd.Stage.Open(layer)
+    assert stage.GetTimeCodesPerSecond() == 30 and stage.GetEndTimeCode() == 4
+    assert UsdGeom.GetStageUpAxis(stage) == "Y" and UsdGeom.GetStageMetersPerUnit(stage) == 1
+
+
+def test_skinned_shot_on_z_up_cm_stage_lands_where_canonical_says(tmp_path, asset):
+    """UsdSkel's skinning of the composed Z-up centimetre shot equals our posed mesh in stage units."""
+    frame = StageFrame("Z", 0.01)
+    cat = default_cat()
+    motion = random_motion(3, scale=0.2)
+    anim = write_animation(motion, tmp_path / "anim.usda", cat.skeleton, frame=frame)
+    shot = _compose(tmp_path, anim, asset, frame)
+    stage = Usd.Stage.Open(str(shot))
+    cache = UsdSkel.Cache()
+    root = UsdSkel.Root(stage.GetPrimAtPath("/Shot/Cat"))
+    cache.Populate(root, Usd.TraverseInstanceProxies())
+    binding = cache.ComputeSkelBindings(root, Usd.TraverseInstanceProxies())[0]
+    skel_query = cache.GetSkelQuery(binding.GetSkeleton())
+    query = binding.GetSkinningTargets()[0]
+    mesh = UsdGeom.Mesh(query.GetPrim())
+    for t in range(3):
+        xf = skel_query.ComputeSkinningTransforms(t)
+        pts = mesh.GetPointsAttr().Get(t)
+        query.ComputeSkinnedPoints(xf, pts, t)
+        world = np.array(UsdGeom.Xformable(root.GetPrim()).ComputeLocalToWorldTransform(t)).T
+        usd_world = np.asarray(pts, dtype=np.float64) @ world[:3, :3].T + world[:3, 3]
+        ours = pose_points(cat.skeleton, cat.points, cat.joint_indices, cat.joint_weights, motion.so3[t], motion.root[t])
+        ours_stage = (frame.canonical_to_stage() @ np.c_[ours, np.ones(len(ours))].T).T[:, :3]
+        assert np.abs(usd_world - ours_stage).max() < 1e-5 * 45  # 1e-5 of body length, in cm
+
+
+def test_same_motion_same_bytes(tmp_path):
+    sk = default_cat().skeleton
+    a = write_animation(random_motion(20), tmp_path / "a.usda", sk)
+    b = write_animation(random_motion(20), tmp_path / "b.usda", sk)
+    assert a.read_bytes() == b.read_bytes()
