@@ -1,0 +1,24 @@
+# pets-usd: the two commands a new user runs are `make demo` and `make test`.
+PYTHON ?= python3
+PIP ?= $(PYTHON) -m pip
+DEMO_OUT ?= out/demo
+
+.PHONY: install demo test bench schema
+
+install:
+	@command -v apt-get >/dev/null 2>&1 && ! ldconfig -p 2>/dev/null | grep -q libLLVM.so.19 && \
+		(apt-get install -y -q libllvm19 >/dev/null 2>&1 || (apt-get update -q >/dev/null 2>&1 && apt-get install -y -q libllvm19 >/dev/null 2>&1)) || true
+	$(PIP) install -q torch==2.13.0
+	$(PIP) install -q -e ".[dev,fast]"
+
+demo: install
+	pets-usd demo -o $(DEMO_OUT) --force
+
+test: install
+	$(PYTHON) -m pytest -q -p no:cacheprovider
+
+bench:
+	$(PYTHON) benchmarks/bench_authoring.py
+
+schema:
+	$(PYTHON) schemas/generate.py
