@@ -444,7 +444,7 @@ def skinning_targets(stage: Usd.Stage) -> dict[str, SkinnedPoser]:
         cache.Populate(root, TRAVERSAL)
         for binding in cache.ComputeSkelBindings(root, TRAVERSAL):
             skel_query = cache.GetSkelQuery(binding.GetSkeleton())
-            if not skel_query or not skel_query.IsValid():
+            if not skel_query:
                 continue
             for sq in binding.GetSkinningTargets():
                 target = sq.GetPrim()

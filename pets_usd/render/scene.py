@@ -1,0 +1,263 @@
+"""A USD stage as a Mitsuba scene, built once and updated per time code.
+
+:class:`StageScene` converts meshes (triangulated, GeomSubset materials, st,
+normals, displayColor), UsdPreviewSurface materials, UsdLux lights and the
+camera into one ``mi.Scene``. :meth:`StageScene.set_time` then writes only what
+changes (posed vertex positions and normals of deforming or moving meshes, the
+camera) through ``mi.traverse`` + ``params.update()``; nothing is reloaded.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+from pxr import Usd, UsdGeom, UsdSkel
+
+from pets_usd.render.camera import CameraPose, FramingConfig, camera_varies, frame_path, usd_camera
+from pets_usd.render.lights import default_rig, stage_lights
+from pets_usd.render.materials import TextureCache, emitter_for, read_preview_surface, surface_bsdf
+from pets_usd.render.meshes import TRAVERSAL, RenderMesh, collect_meshes
+from pets_usd.usd.stage import StageFrame
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class SceneConfig:
+    """What :class:`StageScene` builds.
+
+    Attributes:
+        width, height: image size in pixels.
+        spp: samples per pixel.
+        max_depth: path length of the ``path`` integrator (bounces + 1).
+        camera: a UsdGeom.Camera path; None takes the stage's first camera, or
+            frames automatically when it has none.
+        auto_camera: frame every SkelRoot's whole path over ``frame_times``
+            (the whole stage when there is no SkelRoot), ignoring stage cameras.
+        framing: placement of the automatic camera.
+        light_strength: multiplier of the default light rig (stages without lights).
+    """
+
+    width: int = 320
+    height: int = 240
+    spp: int = 16
+    max_depth: int = 4
+    camera: str | None = None
+    auto_camera: bool = False
+    framing: FramingConfig = field(default_factory=FramingConfig)
+    light_strength: float = 1.0
+
+
+def _float_array(mi, a: np.ndarray):
+    return mi.Float(np.ascontiguousarray(a, dtype=np.float32).reshape(-1))
+
+
+def _mitsuba_mesh(mi, mesh: RenderMesh, positions: np.ndarray, normals: np.ndarray | None, bsdf: dict, emitter: dict | None):
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(bsdf)
+    if emitter is not None:
+        props["emitter"] = mi.load_dict(emitter)
+    m = mi.Mesh(mesh.name, mesh.vertex_count, len(mesh.triangles), props, normals is not None, mesh.uvs is not None)
+    params = mi.traverse(m)
+    params["vertex_positions"] = _float_array(mi, positions)
+    params["faces"] = mi.UInt32(np.ascontiguousarray(mesh.triangles, dtype=np.uint32).reshape(-1))
+    if normals is not None:
+        params["vertex_normals"] = _float_array(mi, normals)
+    if mesh.uvs is not None:
+        params["vertex_texcoords"] = _float_array(mi, mesh.uvs)
+    params.update()
+    if mesh.colors is not None:
+        m.add_attribute("vertex_color", 3, _float_array(mi, np.clip(mesh.colors, 0.0, None)))
+    return m
+
+
+def subject_bounds(meshes: list[RenderMesh], times: list[float], stage: Usd.Stage) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """World box of every SkelRoot's meshes over ``times`` (all meshes when there is none)."""
+    roots = [str(p.GetPath()) for p in stage.Traverse(TRAVERSAL) if p.IsA(UsdSkel.Root)]
+    chosen = [m for m in meshes if any(m.path == r or m.path.startswith(r + "/") for r in roots)] if roots else []
+    if not chosen:
+        chosen, roots = meshes, []
+    if not chosen:
+        return np.full(3, -1.0), np.full(3, 1.0), roots
+    if len(times) > 24:
+        idx = np.unique(np.linspace(0, len(times) - 1, 24).round().astype(int))
+        times = [times[i] for i in idx]
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    posers = {id(m.poser): m.poser for m in chosen}
+    for t in times if any(p.varying for p in posers.values()) else times[:1]:
+        for p in posers.values():
+            pts = p.points(t)
+            if len(pts):
+                lo, hi = np.minimum(lo, pts.min(0)), np.maximum(hi, pts.max(0))
+    return lo, hi, roots
+
+
+def subject_front(stage: Usd.Stage, roots: list[str], time: float, frame: StageFrame) -> np.ndarray:
+    """The facing direction (canonical +Z) of the first SkelRoot in world space, or a default."""
+    axes = frame.axis_matrix()[:3, :3]
+    front = axes @ np.array([0.0, 0.0, 1.0])
+    if roots:
+        m = np.array(UsdGeom.Xformable(stage.GetPrimAtPath(roots[0])).ComputeLocalToWorldTransform(Usd.TimeCode(time)))
+        front = front @ m[:3, :3]
+    return front
+
+
+class StageScene:
+    """One Mitsuba scene for a USD stage, posed per time code.
+
+    Example:
+        >>> # scene = StageScene(stage, SceneConfig(32, 24, 4), [0.0, 1.0]); scene.set_time(1.0)
+        >>> # img = scene.render(seed=1)   # float32 [24, 32, 4], linear RGBA
+    """
+
+    def __init__(self, stage: Usd.Stage, config: SceneConfig, times: list[float], mi=None):
+        import mitsuba
+
+        self.mi = mi = mi or mitsuba
+        self.stage = stage
+        self.config = config
+        self.times = list(times)
+        t0 = self.times[0]
+        self.frame = StageFrame.from_stage(stage)
+        self.up = self.frame.axis_matrix()[:3, :3] @ np.array([0.0, 1.0, 0.0])
+        self.meshes = collect_meshes(stage, t0)
+        self._positions_cache: dict[int, np.ndarray] = {}
+        textures = TextureCache()
+        surfaces: dict[str, object] = {}
+
+        scene_dict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": int(config.max_depth)}}
+        shapes: dict = {}
+        self.dynamic: list[RenderMesh] = []
+        for mesh in self.meshes:
+            surface = None
+            if mesh.material is not None:
+                key = str(mesh.material.GetPath())
+                if key not in surfaces:
+                    surfaces[key] = read_preview_surface(mesh.material)
+                surface = surfaces[key]
+            pts = self._points(mesh, t0)
+            pos, nrm = mesh.world_positions(t0, pts), mesh.world_normals(t0, pts)
+            bsdf = surface_bsdf(mi, surface, mesh, textures)
+            shapes[mesh.name] = _mitsuba_mesh(mi, mesh, pos, nrm, bsdf, emitter_for(surface))
+            if mesh.poser.varying:
+                self.dynamic.append(mesh)
+        scene_dict.update(shapes)
+
+        # Camera: explicit path, else the stage's first camera, else automatic framing.
+        self.camera_path: str | None = None
+        self.camera_dynamic = False
+        aspect = config.width / config.height
+        if not config.auto_camera:
+            from pets_usd.render.camera import stage_cameras
+
+            path = config.camera or next(iter(stage_cameras(stage)), None)
+            if path is not None:
+                self.camera_path = path
+                self.camera_dynamic = camera_varies(stage, path)
+        if self.camera_path is not None:
+            self.camera = usd_camera(stage, self.camera_path, t0)
+        else:
+            self.camera = self._auto_camera(aspect, shapes)
+
+        lights = stage_lights(stage, t0)
+        self.light_sources = lights.sources
+        if lights.emitters:
+            scene_dict.update(lights.emitters)
+        else:
+            scene_dict.update(default_rig(self.camera.forward, self.up, config.light_strength))
+        scene_dict["sensor"] = self._sensor_dict(self.camera)
+        try:
+            self.scene = mi.load_dict(scene_dict)
+        except Exception as exc:  # Mitsuba raises RuntimeError with a long message
+            from pets_usd.errors import PetsError
+
+            raise PetsError(f"{stage.GetRootLayer().identifier}: Mitsuba could not build the scene: {str(exc).splitlines()[0]}") from exc
+        self.params = mi.traverse(self.scene)
+        self._time = t0
+
+    # -- construction helpers ------------------------------------------------
+    def _points(self, mesh: RenderMesh, time: float) -> np.ndarray:
+        key = id(mesh.poser)
+        if key not in self._positions_cache:
+            self._positions_cache[key] = mesh.poser.points(time)
+        return self._positions_cache[key]
+
+    def _sensor_dict(self, cam: CameraPose) -> dict:
+        mi, cfg = self.mi, self.config
+        return {
+            "type": "perspective",
+            "fov": float(cam.fov_x),
+            "fov_axis": "x",
+            "near_clip": float(max(cam.near, 1e-5)),
+            "far_clip": float(max(cam.far, cam.near * 10)),
+            "to_world": mi.ScalarTransform4f(cam.mitsuba_matrix()),
+            "film": {"type": "hdrfilm", "width": int(cfg.width), "height": int(cfg.height), "pixel_format": "rgba",
+                     "rfilter": {"type": "gaussian"}},
+            "sampler": {"type": "independent", "sample_count": int(cfg.spp)},
+        }
+
+    def _auto_camera(self, aspect: float, shapes: dict) -> CameraPose:
+        lo, hi, roots = subject_bounds(self.meshes, self.times, self.stage)
+        front = subject_front(self.stage, roots, self.times[0], self.frame)
+        free = None
+        if roots and shapes:
+            free = self._free_distance_fn()
+        cam = frame_path(lo, hi, front, self.up, aspect, self.frame.meters_per_unit, self.config.framing, free)
+        cam.source = "auto"
+        return cam
+
+    def _free_distance_fn(self):
+        """Distance to the nearest static (non-SkelRoot) surface along a ray, from a throw-away scene."""
+        mi = self.mi
+        roots = [str(p.GetPath()) for p in self.stage.Traverse(TRAVERSAL) if p.IsA(UsdSkel.Root)]
+        static = {}
+        for mesh in self.meshes:
+            if any(mesh.path == r or mesh.path.startswith(r + "/") for r in roots):
+                continue
+            pts = self._points(mesh, self.times[0])
+            static[mesh.name] = _mitsuba_mesh(mi, mesh, mesh.world_positions(self.times[0], pts), None,
+                                              {"type": "diffuse"}, None)
+        if not static:
+            return None
+        probe = mi.load_dict({"type": "scene", **static})
+
+        def free(origin, direction) -> float:
+            ray = mi.Ray3f(mi.Point3f(*[float(x) for x in origin]), mi.Vector3f(*[float(x) for x in direction]))
+            si = probe.ray_intersect(ray)
+            t = np.asarray(si.t).reshape(-1)
+            return float(t[0]) if np.isfinite(t[0]) else float("inf")
+
+        return free
+
+    # -- per frame -------------------------------------------------------------
+    def set_time(self, time: float) -> None:
+        """Pose every moving mesh (and an animated camera) at ``time``; one ``params.update()``."""
+        mi, params = self.mi, self.params
+        self._positions_cache = {}
+        changed = False
+        for mesh in self.dynamic:
+            pts = self._points(mesh, time)
+            if mesh.source_points.max(initial=-1) >= len(pts):
+                warnings.warn(f"{mesh.path}: point count changes at time {time}; mesh left as at the first frame")
+                continue
+            params[f"{mesh.name}.vertex_positions"] = _float_array(mi, mesh.world_positions(time, pts))
+            nrm = mesh.world_normals(time, pts)
+            if nrm is not None:
+                params[f"{mesh.name}.vertex_normals"] = _float_array(mi, nrm)
+            changed = True
+        if self.camera_dynamic and self.camera_path is not None:
+            self.camera = usd_camera(self.stage, self.camera_path, time)
+            params["sensor.to_world"] = mi.ScalarTransform4f(self.camera.mitsuba_matrix())
+            params["sensor.x_fov"] = float(self.camera.fov_x)
+            changed = True
+        if changed:
+            params.update()
+        self._time = time
+
+    def render(self, seed: int = 0) -> np.ndarray:
+        """Render the current time: linear RGBA float32 [H, W, 4]."""
+        img = self.mi.render(self.scene, seed=int(seed), spp=int(self.config.spp))
+        return np.array(img, dtype=np.float32)

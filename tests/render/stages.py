@@ -1,0 +1,149 @@
+"""Small USD stages authored for the renderer's tests (real usd-core stages, saved to disk)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdShade, UsdSkel, Vt
+
+from pets_usd.usd.stage import StageFrame, save_stage, set_stage_metadata
+
+
+def _new(path: Path, up: str = "Y", mpu: float = 1.0, start=None, end=None, fps=24.0) -> Usd.Stage:
+    stage = Usd.Stage.CreateInMemory()
+    UsdGeom.Xform.Define(stage, "/World")
+    set_stage_metadata(stage, StageFrame(up, mpu), default_prim="/World", fps=fps, start=start, end=end)
+    return stage
+
+
+def quad_mesh(stage, path, corners, color=None, st=True) -> UsdGeom.Mesh:
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    mesh.CreatePointsAttr([Gf.Vec3f(*c) for c in corners])
+    mesh.CreateFaceVertexCountsAttr([4])
+    mesh.CreateFaceVertexIndicesAttr([0, 1, 2, 3])
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    mesh.CreateExtentAttr(UsdGeom.PointBased.ComputeExtent(mesh.GetPointsAttr().Get()))
+    if color is not None:
+        mesh.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant).Set([Gf.Vec3f(*color)])
+    if st:
+        pv = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex)
+        pv.Set([Gf.Vec2f(0, 0), Gf.Vec2f(1, 0), Gf.Vec2f(1, 1), Gf.Vec2f(0, 1)])
+    return mesh
+
+
+def add_camera(stage, path, eye, target, up=(0, 1, 0), focal=35.0) -> UsdGeom.Camera:
+    cam = UsdGeom.Camera.Define(stage, path)
+    cam.CreateFocalLengthAttr(focal)
+    cam.CreateHorizontalApertureAttr(36.0)
+    cam.CreateVerticalApertureAttr(27.0)
+    cam.CreateClippingRangeAttr(Gf.Vec2f(0.01, 1000.0))
+    m = Gf.Matrix4d().SetLookAt(Gf.Vec3d(*eye), Gf.Vec3d(*target), Gf.Vec3d(*up)).GetInverse()
+    cam.AddTransformOp().Set(m)
+    return cam
+
+
+def flat_plane_stage(path: Path, albedo: float = 0.5, dome: float = 1.0) -> Path:
+    """A large plane of albedo ``albedo`` (displayColor, no material) under a white dome of radiance ``dome``,
+    seen straight from above."""
+    stage = _new(path)
+    s = 50.0
+    quad_mesh(stage, "/World/Plane", [(-s, 0, s), (s, 0, s), (s, 0, -s), (-s, 0, -s)], color=(albedo,) * 3)
+    UsdLux.DomeLight.Define(stage, "/World/Dome").CreateIntensityAttr(dome)
+    add_camera(stage, "/World/Cam", (0, 3, 0), (0, 0, 0), up=(0, 0, -1))
+    save_stage(stage, path)
+    return path
+
+
+def marker_stage(path: Path) -> Path:
+    """A bright red square at +X of a camera looking down -Z (camera frame = world frame), black background."""
+    stage = _new(path)
+    quad_mesh(stage, "/World/Marker", [(0.6, -0.3, -3), (1.2, -0.3, -3), (1.2, 0.3, -3), (0.6, 0.3, -3)], color=(0.9, 0.05, 0.05))
+    rect = UsdLux.DistantLight.Define(stage, "/World/Sun")
+    rect.CreateIntensityAttr(3.0)  # points down -Z: lights the marker's front face
+    cam = UsdGeom.Camera.Define(stage, "/World/Cam")
+    cam.CreateFocalLengthAttr(24.0)
+    cam.CreateHorizontalApertureAttr(36.0)
+    cam.CreateVerticalApertureAttr(27.0)
+    save_stage(stage, path)
+    return path
+
+
+def cube_on_plane_stage(path: Path, up: str = "Y", with_light: bool = False, material: bool = True) -> Path:
+    """A unit cube sitting on a floor, animated to slide along X over frames 1..5 (no camera)."""
+    stage = _new(path, up=up, start=1, end=5)
+    upv = (0, 1, 0) if up == "Y" else (0, 0, 1)
+    s = 3.0
+    if up == "Y":
+        corners = [(-s, 0, s), (s, 0, s), (s, 0, -s), (-s, 0, -s)]
+    else:
+        corners = [(-s, -s, 0), (s, -s, 0), (s, s, 0), (-s, s, 0)]
+    quad_mesh(stage, "/World/Floor", corners, color=(0.6, 0.6, 0.6))
+    cube = UsdGeom.Cube.Define(stage, "/World/Box")
+    cube.CreateSizeAttr(1.0)
+    op = cube.AddTranslateOp()
+    for t in range(1, 6):
+        op.Set(Gf.Vec3d(*(np.array(upv) * 0.5 + np.array([0.3 * (t - 3), 0, 0]))), Usd.TimeCode(t))
+    if material:
+        mat = UsdShade.Material.Define(stage, "/World/Looks/Red")
+        sh = UsdShade.Shader.Define(stage, "/World/Looks/Red/PreviewSurface")
+        sh.CreateIdAttr("UsdPreviewSurface")
+        sh.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(0.8, 0.1, 0.1))
+        sh.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(0.6)
+        mat.CreateSurfaceOutput().ConnectToSource(sh.ConnectableAPI(), "surface")
+        UsdShade.MaterialBindingAPI.Apply(cube.GetPrim()).Bind(mat)
+    if with_light:
+        UsdLux.SphereLight.Define(stage, "/World/Bulb").CreateRadiusAttr(0.2)
+    save_stage(stage, path)
+    return path
+
+
+def skinned_strip_stage(path: Path, method: str = "classicLinear") -> Path:
+    """A two-joint skinned strip (SkelRoot) that bends 90 degrees over frames 0..2, plus a floor."""
+    stage = _new(path, start=0, end=2)
+    quad_mesh(stage, "/World/Floor", [(-4, 0, 4), (4, 0, 4), (4, 0, -4), (-4, 0, -4)], color=(0.5, 0.5, 0.5))
+    root = UsdSkel.Root.Define(stage, "/World/Strip")
+    skel = UsdSkel.Skeleton.Define(stage, "/World/Strip/Skel")
+    joints = ["a", "a/b"]
+    skel.CreateJointsAttr(joints)
+    bind = [Gf.Matrix4d(1).SetTranslate(Gf.Vec3d(0, 0.3, 0)), Gf.Matrix4d(1).SetTranslate(Gf.Vec3d(1, 0.3, 0))]
+    skel.CreateBindTransformsAttr(Vt.Matrix4dArray(bind))
+    skel.CreateRestTransformsAttr(Vt.Matrix4dArray([bind[0], Gf.Matrix4d(1).SetTranslate(Gf.Vec3d(1, 0, 0))]))
+    anim = UsdSkel.Animation.Define(stage, "/World/Strip/Skel/Anim")
+    anim.CreateJointsAttr(joints)
+    anim.CreateTranslationsAttr().Set(Vt.Vec3fArray([Gf.Vec3f(0, 0.3, 0), Gf.Vec3f(1, 0, 0)]))
+    anim.CreateScalesAttr().Set(Vt.Vec3hArray([Gf.Vec3h(1, 1, 1)] * 2))
+    rot = anim.CreateRotationsAttr()
+    for t, deg in ((0, 0.0), (1, 45.0), (2, 90.0)):
+        q = Gf.Rotation(Gf.Vec3d(0, 0, 1), deg).GetQuat()
+        rot.Set(Vt.QuatfArray([Gf.Quatf(1, 0, 0, 0), Gf.Quatf(q)]), Usd.TimeCode(t))
+    UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
+    UsdSkel.BindingAPI.Apply(root.GetPrim())
+    # Strip: 2 x 9 vertices along x in [0, 2], width 0.4 in z, at height 0.3.
+    xs = np.linspace(0, 2, 9)
+    pts = [Gf.Vec3f(float(x), 0.3, float(z)) for x in xs for z in (-0.2, 0.2)]
+    counts, idx = [], []
+    for i in range(len(xs) - 1):
+        a = 2 * i
+        counts.append(4)
+        idx += [a, a + 1, a + 3, a + 2]
+    mesh = UsdGeom.Mesh.Define(stage, "/World/Strip/Geom")
+    mesh.CreatePointsAttr(pts)
+    mesh.CreateFaceVertexCountsAttr(counts)
+    mesh.CreateFaceVertexIndicesAttr(idx)
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    mesh.CreateExtentAttr(UsdGeom.PointBased.ComputeExtent(mesh.GetPointsAttr().Get()))
+    mesh.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant).Set([Gf.Vec3f(0.2, 0.4, 0.9)])
+    binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+    binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
+    w = np.clip((xs - 0.5) / 1.0, 0, 1)
+    ji, jw = [], []
+    for wi in np.repeat(w, 2):
+        ji += [0, 1]
+        jw += [float(1 - wi), float(wi)]
+    binding.CreateJointIndicesPrimvar(False, 2).Set(ji)
+    binding.CreateJointWeightsPrimvar(False, 2).Set(jw)
+    binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1))
+    binding.CreateSkinningMethodAttr(method)
+    save_stage(stage, path)
+    return path
