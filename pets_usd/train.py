@@ -410,3 +410,15 @@ def _dg(g: torch.Tensor) -> torch.Tensor:
     from pets_usd.model.motion_model import relative_steps
 
     return relative_steps(g)
+
+
+def open_clip_dataset(folder: str | os.PathLike, model_cfg: ModelConfig, split: str | None):
+    """Open a corpus folder with pets_usd.data.ClipDataset -> (dataset, validation dataset or None).
+
+    ``split`` "train" also returns the corpus's validation split when it has one.
+    """
+    try:
+        from pets_usd.data import ClipDataset  # noqa: F401
+    except ImportError as exc:
+        raise PetsError(f"{folder}: the dataset reader pets_usd.data is not available ({exc})") from None
+    raise PetsError(f"{folder}: dataset adapter not written yet")

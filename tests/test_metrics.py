@@ -81,3 +81,47 @@ def test_apd_and_min_ade():
     assert metrics.apd(s[:1]) == 0.0
     assert metrics.min_ade(s, b) == 0.0
     assert abs(metrics.min_ade(torch.stack([a]), b) - 3**0.5) < 1e-6
+
+
+def test_evaluate_report_files_and_ground_truth_reference(tmp_path):
+    import json
+
+    from pets_usd.evaluate import METRICS, evaluate, write_report
+    from pets_usd.model import MotionModel
+    from tests.model.conftest import synthetic_clip, tiny_config
+
+    torch.manual_seed(0)
+    clips = [synthetic_clip(i) for i in range(3)]
+    clips[0]["jump"][5:9] = True
+    res = evaluate(MotionModel(tiny_config()), clips, num_samples=3, seed=1)
+    assert set(res.metrics) == set(METRICS) and len(res.per_clip) == 3
+    assert all(v == v for v in res.metrics.values())  # no NaN
+    assert res.metrics["diversity_l1_cm"] > 0 and res.metrics["apd_path_cm"] > 0
+    assert res.reference["penetration_cm"] == 0.0  # synthetic cats walk on the floor
+    again = evaluate(MotionModel(tiny_config()), clips, num_samples=3, seed=1)
+    paths = write_report(res, tmp_path / "rep")
+    assert [p.name for p in paths] == ["metrics.json", "metrics.md", "paths.png", "per_clip.png"]
+    doc = json.loads((tmp_path / "rep" / "metrics.json").read_text())
+    assert doc["metrics"]["floating_cm"] == res.metrics["floating_cm"]
+    assert "| ground truth |" in (tmp_path / "rep" / "metrics.md").read_text()
+    assert (tmp_path / "rep" / "paths.png").read_bytes()[:4] == b"\x89PNG"
+    import pytest
+
+    with pytest.raises(Exception, match="already exists"):
+        write_report(res, tmp_path / "rep")
+    assert isinstance(again.metrics["recon_l1_cm"], float)
+
+
+def test_cli_eval_refuses_pickle_checkpoint_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    bad = tmp_path / "model.safetensors"
+    torch.save({"w": torch.zeros(2)}, bad)
+    (tmp_path / "model.json").write_text("{}")
+    proc = subprocess.run([sys.executable, "-m", "pets_usd.cli", "eval", "--checkpoint", str(bad), "--data", str(tmp_path), "-o", str(tmp_path / "r")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    assert str(bad) in lines[0] and "pickle" in lines[0]

@@ -134,6 +134,7 @@ def load_model(path: str | os.PathLike, device: str = "cpu"):
     from pets_usd.model.motion_model import MotionModel
 
     weights, config = checkpoint_paths(path)
+    check_safetensors(weights)
     doc = read_config(path)
     try:
         cfg = ModelConfig.from_dict(doc["model_config"])

@@ -64,7 +64,7 @@ def test_refuses_shape_mismatch(tmp_path):
 
 
 def test_refuses_garbage_missing_config_and_bad_json(tmp_path):
-    (tmp_path / "x.safetensors").write_bytes(b"hello world, not tensors")
+    save_model(MotionModel(tiny_config()), tmp_path / "x")
     (tmp_path / "x.json").write_text("{}")
     with pytest.raises(InputError, match="format"):
         load_model(tmp_path / "x.safetensors")
