@@ -127,8 +127,8 @@ class FramingConfig:
     fov_x: float = 40.0
     azimuth: float = 45.0
     elevation: float = 22.0
-    margin: float = 1.35
-    min_radius_m: float = 0.6
+    margin: float = 1.15
+    min_radius_m: float = 0.4
 
 
 def frame_path(

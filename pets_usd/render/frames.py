@@ -58,6 +58,8 @@ class RenderSettings:
         contact_sheet_frames: how many frames the sheet shows.
         variant_selections: ``{variantSetName: variant}`` applied (in the session
             layer) to every prim that has that variant set.
+        textures: ``{material or mesh path: preset}`` applied in the session layer
+            (the user's layers are not edited); the maps go to ``out_dir/textures``.
         working_space: ``srgb`` or ``acescg`` (how the render's RGB is read for display).
         exposure: display exposure in stops (PNG/GIF/MP4 only; EXR stays linear).
         fps: movie frame rate; None = the stage's timeCodesPerSecond / step.
@@ -80,6 +82,7 @@ class RenderSettings:
     contact_sheet: bool = False
     contact_sheet_frames: int = 12
     variant_selections: dict[str, str] = field(default_factory=dict)
+    textures: dict[str, str] = field(default_factory=dict)
     working_space: str = "srgb"
     exposure: float = 0.0
     fps: float | None = None
@@ -166,6 +169,15 @@ def frame_times(stage: Usd.Stage, frames: tuple[float, float] | None, step: floa
     return [a + i * step for i in range(max(n, 1))]
 
 
+def _usd_error_text(exc: Exception) -> str:
+    """The first quoted message of a Tf error, without USD's source locations."""
+    import re
+
+    quoted = re.findall(r" : '(.*?)'\s*(?:\n|$)", str(exc))
+    text = quoted[0] if quoted else str(exc).strip().splitlines()[0]
+    return text.strip()[:200]
+
+
 def open_stage(path: str | os.PathLike) -> Usd.Stage:
     """Open a USD stage, turning USD's errors into a one-line :class:`InputError`."""
     path = Path(path)
@@ -174,8 +186,7 @@ def open_stage(path: str | os.PathLike) -> Usd.Stage:
     try:
         stage = Usd.Stage.Open(str(path))
     except Tf.ErrorException as exc:
-        msg = str(exc).strip().splitlines()
-        raise InputError(path, f"not a readable USD layer ({msg[-1].strip() if msg else 'parse error'})") from None
+        raise InputError(path, f"not a readable USD layer ({_usd_error_text(exc)})") from None
     if stage is None:
         raise InputError(path, "not a readable USD layer")
     return stage
@@ -263,6 +274,14 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
         source = str(Path(stage_path).resolve())
     if settings.variant_selections:
         apply_variant_selections(stage, settings.variant_selections)
+    if settings.textures:
+        from pets_usd.render.textures import apply_texture_preset
+
+        with Usd.EditContext(stage, stage.GetSessionLayer()):
+            for target, preset in settings.textures.items():
+                if not stage.GetPrimAtPath(target):
+                    raise InputError(source, f"no prim at {target} to texture")
+                apply_texture_preset(stage, target, preset, Path(out_dir) / "textures", force=settings.force)
     times = frame_times(stage, settings.frames, settings.step)
     stem = settings.name or Path(source).stem.split(".")[0] or "render"
     out_dir = Path(out_dir)

@@ -150,7 +150,7 @@ class GifWriter(contextlib.AbstractContextManager):
             h, w = img.shape[:2]
             self._spec = oiio.ImageSpec(w, h, 3, oiio.UINT8)
             fps = max(1, int(round(self.fps)))
-            self._spec.attribute("FramesPerSecond", oiio.TypeDesc("rational"), (fps, 1))
+            self._spec.attribute("FramesPerSecond", "rational", (fps, 1))
             self._spec.attribute("oiio:LoopCount", 0)
             self._out = oiio.ImageOutput.create(str(self._tmp))
             if self._out is None or not self._out.open(str(self._tmp), self._spec, "create"):

@@ -196,7 +196,7 @@ class StageScene:
             "to_world": mi.ScalarTransform4f(cam.mitsuba_matrix()),
             "film": {"type": "hdrfilm", "width": int(cfg.width), "height": int(cfg.height), "pixel_format": "rgba",
                      "rfilter": {"type": "gaussian"}},
-            "sampler": {"type": "independent", "sample_count": int(cfg.spp)},
+            "sampler": {"type": "multijitter", "sample_count": int(cfg.spp)},
         }
 
     def _auto_camera(self, aspect: float, shapes: dict) -> CameraPose:

@@ -1,0 +1,106 @@
+"""Pixel tests on tiny real Mitsuba renders."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pets_usd.render import RenderSettings, render_stage
+from pets_usd.render.outputs import read_exr_metadata, read_image
+from tests.render import stages
+
+
+def test_object_at_plus_x_of_camera_lands_on_the_right(tmp_path, tiny):
+    stage = stages.marker_stage(tmp_path / "marker.usda")
+    res = render_stage(stage, tmp_path / "out", tiny(width=48, height=36, spp=8))
+    img = read_image(res.png[0])
+    red = img[..., 0] - img[..., 1]
+    h, w = red.shape
+    assert red[:, w // 2 :].sum() > 20 * max(red[:, : w // 2].sum(), 1e-3)
+    # Vertically centred marker: equal amounts in the top and bottom halves (camera not upside down).
+    top, bottom = red[: h // 2].sum(), red[h // 2 :].sum()
+    assert abs(top - bottom) < 0.25 * (top + bottom)
+
+
+@pytest.mark.parametrize("albedo", [0.5, 0.2])
+def test_flat_lit_plane_gives_the_expected_srgb_value(tmp_path, tiny, albedo):
+    """A Lambertian plane of albedo a under a unit white dome reflects radiance a: sRGB(a)."""
+    stage = stages.flat_plane_stage(tmp_path / "plane.usda", albedo=albedo)
+    res = render_stage(stage, tmp_path / "out", tiny(spp=16, formats=("png", "exr")))
+    png = read_image(res.png[0])[..., :3] * 255.0
+    expected = 255.0 * (1.055 * albedo ** (1 / 2.4) - 0.055)
+    assert abs(png.mean() - expected) < 1.5, (png.mean(), expected)
+    exr = read_image(res.exr[0])
+    assert abs(exr[..., :3].mean() - albedo) < 0.01
+    assert exr[..., 3].min() == pytest.approx(1.0)
+
+
+def test_exr_metadata_round_trip(tmp_path, tiny):
+    path = stages.cube_on_plane_stage(tmp_path / "cube.usda")
+    res = render_stage(path, tmp_path / "out", tiny(formats=("exr",), frames=(2, 3)))
+    assert [p.name for p in res.exr] == ["cube.0002.exr", "cube.0003.exr"]
+    meta = read_exr_metadata(res.exr[1])
+    assert meta["pets_usd:stage"] == str(path.resolve())
+    assert meta["pets_usd:timeCode"] == pytest.approx(3.0)
+    assert meta["pets_usd:camera"] == "auto"
+    assert meta["pets_usd:variant"] == res.variant
+    assert meta["pets_usd:spp"] == 4
+    img = read_image(res.exr[0])
+    assert img.shape == (24, 32, 4)
+
+
+def test_moving_cube_changes_the_image(tmp_path, tiny):
+    path = stages.cube_on_plane_stage(tmp_path / "cube.usda")
+    res = render_stage(path, tmp_path / "out", tiny(frames=(1, 5), step=4))
+    a, b = (read_image(p) for p in res.png)
+    assert np.abs(a - b).mean() > 0.005
+
+
+def test_fixed_seed_renders_identical_bytes(tmp_path, tiny):
+    path = stages.cube_on_plane_stage(tmp_path / "cube.usda")
+    r1 = render_stage(path, tmp_path / "a", tiny(frames=(2, 2)))
+    r2 = render_stage(path, tmp_path / "b", tiny(frames=(2, 2)))
+    assert r1.png[0].read_bytes() == r2.png[0].read_bytes()
+
+
+def test_skinned_strip_renders_differently_per_frame(tmp_path, tiny):
+    path = stages.skinned_strip_stage(tmp_path / "strip.usda")
+    res = render_stage(path, tmp_path / "out", tiny(width=48, height=36, spp=8))
+    assert len(res.png) == 3
+    f0, f2 = read_image(res.png[0]), read_image(res.png[2])
+    assert np.abs(f0 - f2).mean() > 0.01
+
+
+def test_z_up_stage_with_default_lights(tmp_path, tiny):
+    """A Z-up stage without lights or camera: auto camera + default rig see the floor and the red box."""
+    path = stages.cube_on_plane_stage(tmp_path / "zup.usda", up="Z")
+    res = render_stage(path, tmp_path / "out", tiny(width=64, height=48, spp=8, frames=(3, 3)))
+    img = read_image(res.png[0])
+    redness = img[..., 0] - img[..., 2]
+    assert (redness > 0.25).sum() >= 4  # the box
+    assert img.mean() > 0.2  # lit, not black
+
+
+def test_gif_and_mp4_have_the_requested_frame_count(tmp_path, tiny):
+    from pets_usd.render.outputs import count_gif_frames, count_mp4_frames
+
+    path = stages.cube_on_plane_stage(tmp_path / "cube.usda")
+    res = render_stage(path, tmp_path / "out", tiny(formats=("gif", "mp4"), frames=(1, 4), contact_sheet=True))
+    assert count_gif_frames(res.gif) == 4
+    assert count_mp4_frames(res.mp4) == 4
+    assert res.png == [] and res.exr == []
+    sheet = read_image(res.contact_sheet)
+    assert sheet.shape[0] > 2 * 24 and sheet.shape[1] > 2 * 32  # a 2x2 grid
+
+
+def test_refuses_to_overwrite_without_force(tmp_path, tiny):
+    from pets_usd.errors import OutputExistsError
+
+    path = stages.cube_on_plane_stage(tmp_path / "cube.usda")
+    render_stage(path, tmp_path / "out", tiny(frames=(1, 1)))
+    before = (tmp_path / "out" / "png" / "cube.0001.png").read_bytes()
+    with pytest.raises(OutputExistsError):
+        render_stage(path, tmp_path / "out", tiny(frames=(1, 1), spp=8))
+    assert (tmp_path / "out" / "png" / "cube.0001.png").read_bytes() == before
+    render_stage(path, tmp_path / "out", tiny(frames=(1, 1), spp=8, force=True))
+    assert (tmp_path / "out" / "png" / "cube.0001.png").read_bytes() != before
