@@ -614,3 +614,49 @@ def retarget_to_quad(clip: BvhClip, skeleton, config: RetargetConfig | None = No
     root[:, :3, :3] = root_rot
     root[:, :3, 3] = rest_anchor + src_root_c - (root_rot @ anchor)
     return Motion(fps=clip.fps, root=root, so3=so3, labels=None), jmap
+
+
+def import_bvh(path: str | os.PathLike, out: str | os.PathLike, up: str = "y", units: str = "auto",
+               retarget_to: str | os.PathLike | None = None, joint_map: str | os.PathLike | None = None,
+               force: bool = False) -> tuple[Path, dict[str, str] | None]:
+    """Import a BVH file (``pets-usd import bvh``).
+
+    Without ``retarget_to`` the BVH's own skeleton and animation are written
+    (:func:`write_bvh_skeleton`). With it, the motion drives the cat asset's quad
+    skeleton (:func:`retarget_to_quad`) and ``out`` is an animation layer of overs onto
+    that asset's SkelRoot.
+
+    Returns:
+        (the written layer, the joint map used or None).
+
+    Example:
+        >>> import_bvh("dog_walk.bvh", "walk.usda", retarget_to="cat.usda")   # doctest: +SKIP
+    """
+    from pets_usd.io import check_writable
+
+    check_writable(out, force)
+    clip = parse_bvh(path)
+    if retarget_to is None:
+        if joint_map is not None:
+            raise InputError(joint_map, "a joint map needs --retarget-to")
+        return write_bvh_skeleton(clip, out, up=up, units=units, force=force), None
+    from pets_usd.usd.animation import write_animation
+    from pets_usd.usd.asset import open_stage, read_cat_asset
+    from pets_usd.usd.schema import Provenance
+
+    stage = open_stage(retarget_to)
+    template = read_cat_asset(stage)
+    skeleton = template.skeleton
+    names = list(skeleton.names)
+    jmap = load_joint_map(joint_map, clip, names) if joint_map is not None else None
+    if jmap is None:
+        jmap = default_joint_map(clip, names)
+        needed = [k for k in ("root", "L_hip", "L_knee", "R_hip", "R_knee") if k not in jmap]
+        if needed:
+            raise InputError(path, "the default joint map found no BVH joint for " + ", ".join(needed)
+                             + " (pass --map MAP.json)")
+    motion, jmap = retarget_to_quad(clip, skeleton, RetargetConfig(up=up, units=units, joint_map=jmap))
+    root_prim = stage.GetDefaultPrim()
+    prim_name = root_prim.GetName() if root_prim else "Cat"
+    prov = Provenance(model_id="bvh-retarget", source=Path(path).name)
+    return write_animation(motion, out, skeleton, provenance=prov, force=force, prim_name=prim_name), jmap
