@@ -90,3 +90,41 @@ class Motion:
         """A motion holding the rest pose at ``root`` (identity by default)."""
         r = np.eye(4) if root is None else np.asarray(root, dtype=np.float64)
         return cls(fps, np.repeat(r[None], num_frames, 0), np.zeros((num_frames, num_joints, 3)))
+
+
+def resample(motion: Motion, fps: float) -> Motion:
+    """The motion at another frame rate: root translation lerped, rotations slerped, labels held."""
+    from pets_usd.geometry.rotations import (
+        matrix_to_quaternion,
+        quaternion_to_axis_angle,
+        quaternion_to_matrix,
+        axis_angle_to_quaternion,
+    )
+
+    if fps == motion.fps:
+        return motion
+    n = max(int(round((motion.num_frames - 1) * fps / motion.fps)) + 1, 1)
+    src = np.arange(n) * motion.fps / fps
+    i0 = np.clip(np.floor(src).astype(int), 0, motion.num_frames - 1)
+    i1 = np.minimum(i0 + 1, motion.num_frames - 1)
+    w = (src - i0)[:, None]
+
+    def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
+        dot = (q0 * q1).sum(-1, keepdims=True)
+        q1 = np.where(dot < 0, -q1, q1)
+        dot = np.abs(dot).clip(-1, 1)
+        theta = np.arccos(dot)
+        s = np.sin(theta)
+        small = s < 1e-6
+        a = np.where(small, 1 - t, np.sin((1 - t) * theta) / np.where(small, 1, s))
+        b = np.where(small, t, np.sin(t * theta) / np.where(small, 1, s))
+        return a * q0 + b * q1
+
+    rq = matrix_to_quaternion(motion.root[:, :3, :3])
+    root = np.repeat(np.eye(4)[None], n, 0)
+    root[:, :3, :3] = quaternion_to_matrix(slerp(rq[i0], rq[i1], w))
+    root[:, :3, 3] = (1 - w) * motion.root[i0, :3, 3] + w * motion.root[i1, :3, 3]
+    jq = axis_angle_to_quaternion(motion.so3)
+    so3 = quaternion_to_axis_angle(slerp(jq[i0], jq[i1], w[:, None]))
+    labels = None if motion.labels is None else [motion.labels[i] for i in np.rint(src).astype(int).clip(0, motion.num_frames - 1)]
+    return Motion(fps, root, so3, labels)

@@ -14,7 +14,7 @@ def as_torch(x: Any, dtype=None):
     if isinstance(x, torch.Tensor):
         return (x if dtype is None else x.to(dtype)), False
     arr = np.asarray(x)
-    t = torch.from_numpy(np.ascontiguousarray(arr))
+    t = torch.from_numpy(np.asarray(arr, order="C").copy() if not arr.flags.writeable else np.asarray(arr, order="C"))
     if dtype is not None:
         t = t.to(dtype)
     elif t.is_floating_point() and t.dtype not in (torch.float32, torch.float64):
