@@ -116,7 +116,7 @@ def solve_legs(
         d = target - shoulder
         dist = np.linalg.norm(d, axis=-1, keepdims=True)
         ehat = d / np.maximum(dist, 1e-9)
-        dist = np.clip(dist, max(abs(l1 - l2) + 1e-3, 0.3 * (l1 + l2)), 0.9995 * (l1 + l2))
+        dist = np.clip(dist, max(abs(l1 - l2) + 1e-3, 0.12 * (l1 + l2)), 0.9995 * (l1 + l2))
         a = (l1**2 - l2**2 + dist**2) / (2 * dist)
         h = np.sqrt(np.maximum(l1**2 - a**2, 0.0))
         pole = leg.bend * forward

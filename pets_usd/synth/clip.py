@@ -1,0 +1,136 @@
+"""One procedural clip: a cat doing a mix of behaviours in a room, checked with the skinned mesh.
+
+Behaviours are appended one by one (:func:`~pets_usd.synth.planner.choose_and_build`);
+after each, the new frames are solved (leg IK), skinned with DQS on a probe of the
+template's vertices and checked: stance paws within ``ClipConfig.contact_tol`` of their
+surface, no vertex deeper than ``ClipConfig.penetration_tol`` inside a box of the room.
+A behaviour that fails is rolled back and another is drawn.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+
+from pets_usd.motion import Motion
+from pets_usd.synth.behaviours import CatRig, ClipBuilder, Keys
+from pets_usd.synth.checks import make_probe, penetration_depth, skin, sole_heights
+from pets_usd.synth.planner import PlannerConfig, RoomPlanner, choose_and_build
+
+
+@dataclass(frozen=True)
+class ClipConfig:
+    """Clip length and physical tolerances.
+
+    Args:
+        fps: frames per second.
+        seconds: range of clip durations.
+        floor_start: probability that a clip starts on the floor.
+        contact_tol: metres a stance paw may be off its surface (checked on the probe).
+        penetration_tol: metres any probed vertex may reach into furniture, walls or floor.
+        probe_stride: every n-th template vertex is checked (paw vertices always are).
+        planner: behaviour weights and durations.
+    """
+
+    fps: float = 30.0
+    seconds: tuple[float, float] = (6.0, 10.0)
+    floor_start: float = 0.6
+    contact_tol: float = 0.008
+    penetration_tol: float = 0.008
+    probe_stride: int = 8
+    planner: PlannerConfig = PlannerConfig()
+
+
+@dataclass
+class Clip:
+    """A generated clip: the motion (with labels), its body keys, and per-frame support heights."""
+
+    motion: Motion
+    keys: Keys
+    surfaces: list[str]
+
+
+def _check(template, rig, probe, keys: Keys, room, config: ClipConfig, fps: float) -> bool:
+    b = ClipBuilder.__new__(ClipBuilder)
+    b.rig, b.fps = rig, fps
+    motion = ClipBuilder.to_motion(b, keys)
+    verts = skin(template, motion, probe)
+    soles = sole_heights(verts, probe)
+    mask = keys.contact & np.isfinite(keys.support)[:, None]
+    if mask.any() and np.abs(soles - keys.support[:, None])[mask].max() > config.contact_tol:
+        return False
+    return bool(penetration_depth(verts, room.boxes()).max() <= config.penetration_tol)
+
+
+def make_clip(room, template, rng: np.random.Generator, config: ClipConfig = ClipConfig(),
+              planner: RoomPlanner | None = None, rig: CatRig | None = None) -> Clip:
+    """Generate one checked clip of the template cat in ``room``.
+
+    Example:
+        >>> import numpy as np
+        >>> from pets_usd.species.template import default_cat
+        >>> from pets_usd.synth.rooms import generate_room
+        >>> clip = make_clip(generate_room(np.random.default_rng(0)), default_cat(), np.random.default_rng(1))
+        >>> 180 <= clip.motion.num_frames <= 300
+        True
+    """
+    planner = planner or RoomPlanner(room)
+    rig = rig or CatRig(template.skeleton, template)
+    probe = make_probe(template, rig.legs, config.probe_stride)
+    n_target = int(round(rng.uniform(*config.seconds) * config.fps))
+    start = None
+    names = [s.name for s in room.surfaces if s.name != "floor" and s.area > 0.12]
+    if names and rng.random() > config.floor_start:
+        start = planner.random_pose(rng, names[int(rng.integers(len(names)))])
+        surface = room.surface(names[0]) if start is None else None
+    if start is None:
+        start = planner.random_pose(rng, "floor")
+        surface = room.floor
+    else:
+        surface = [s for s in room.surfaces if s.name in names and s.contains(start[0])][0] if surface is None else surface
+    if start is None:
+        raise RuntimeError("no free spot for the cat in this room")
+    b = ClipBuilder(rig, rng, surface, start[0], start[1], config.fps)
+    failures = 0
+    while b.num_frames < n_target and failures < 40:
+        snap_segments, snap_state = len(b.segments), copy.deepcopy(b.state)
+        banned: list[str] = []
+        while True:
+            pick = choose_and_build(b, planner, rng, config.planner, n_target - b.num_frames, banned)
+            new = Keys.concat(b.segments[snap_segments:])
+            if _check(template, rig, probe, new, room, config, config.fps):
+                break
+            failures += 1
+            b.segments = b.segments[:snap_segments]
+            b.state = copy.deepcopy(snap_state)
+            banned.append(pick)
+            if len(banned) > 8 or failures >= 40:
+                b.idle(0.5)
+                break
+    keys = b.keys()
+    n = min(len(keys), n_target)
+    keys = _slice_keys(keys, n)
+    motion = b.to_motion(keys)
+    surfaces = _surface_names(room, keys)
+    return Clip(motion, keys, surfaces)
+
+
+def _slice_keys(k: Keys, n: int) -> Keys:
+    fields = {f: getattr(k, f)[:n] for f in ("xz", "yaw", "height", "dy", "pitch", "pivot_z", "spine", "feet",
+                                               "paw_rot", "contact", "support")}
+    return Keys(labels=k.labels[:n], **fields)
+
+
+def _surface_names(room, k: Keys) -> list[str]:
+    out = []
+    for xz, h in zip(k.xz, k.support):
+        name = ""
+        if np.isfinite(h):
+            for s in room.surfaces:
+                if abs(s.height - h) < 1e-6 and s.contains(xz, margin=-0.3):
+                    name = s.name
+                    break
+        out.append(name)
+    return out

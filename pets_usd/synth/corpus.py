@@ -1,0 +1,146 @@
+"""Build a corpus folder: N rooms x M clips, in parallel worker processes, deterministically.
+
+Scene ``i`` draws everything from ``numpy.random.default_rng([seed, i])`` and clip ``j`` of
+it from ``default_rng([seed, i, j])``, so the files are byte-identical whatever the number
+of workers. See :mod:`pets_usd.synth` for the folder layout.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pets_usd.errors import OutputExistsError
+from pets_usd.synth.clip import ClipConfig, make_clip
+from pets_usd.synth.rooms import RoomConfig, generate_room, write_scene
+
+MANIFEST = "corpus.json"
+ASSET = "cat.usda"
+
+
+@dataclass(frozen=True)
+class CorpusConfig:
+    """What to build.
+
+    Args:
+        scenes: number of rooms.
+        clips_per_scene: clips per room.
+        seed: master seed.
+        room: room drawing options.
+        clip: clip options.
+    """
+
+    scenes: int = 40
+    clips_per_scene: int = 8
+    seed: int = 0
+    room: RoomConfig = field(default_factory=RoomConfig)
+    clip: ClipConfig = field(default_factory=ClipConfig)
+
+
+def scene_name(i: int) -> str:
+    return f"room_{i:04d}"
+
+
+def clip_name(i: int, j: int) -> str:
+    return f"room_{i:04d}_clip_{j:02d}"
+
+
+def _build_scene(job) -> dict:
+    """Worker: write one room and its clips; returns a small summary for the manifest."""
+    from pets_usd.species.template import default_cat
+    from pets_usd.synth.behaviours import CatRig
+    from pets_usd.synth.planner import RoomPlanner
+    from pets_usd.usd.animation import write_animation
+    from pets_usd.usd.schema import Provenance
+    from pets_usd.usd.shot import write_shot
+    from pets_usd.usd.stage import CANONICAL
+
+    out, i, config, force = job
+    out = Path(out)
+    template = default_cat()
+    rng = np.random.default_rng([config.seed, i])
+    room = generate_room(rng, config.room)
+    scene = out / "scenes" / f"{scene_name(i)}.usda"
+    write_scene(room, scene, force=force, comment=f"pets-usd procedural room {i} (seed {config.seed})")
+    planner = RoomPlanner(room)
+    rig = CatRig(template.skeleton, template)
+    clips = []
+    for j in range(config.clips_per_scene):
+        crng = np.random.default_rng([config.seed, i, j])
+        clip = make_clip(room, template, crng, config.clip, planner=planner, rig=rig)
+        name = clip_name(i, j)
+        anim = out / "anims" / f"{name}.usda"
+        prov = Provenance(model_id="procedural", seed=int(config.seed), source=f"./scenes/{scene.name}",
+                          start_pose=clip.motion.root[0])
+        write_animation(clip.motion, anim, template.skeleton, CANONICAL, provenance=prov, force=force)
+        shot = out / "shots" / f"{name}.usda"
+        write_shot(shot, scene, out / ASSET, {name: anim}, CANONICAL, clip.motion.fps, 0,
+                   clip.motion.num_frames - 1, force=force)
+        labels, counts = np.unique(clip.motion.labels, return_counts=True)
+        clips.append({"shot": f"shots/{shot.name}", "frames": clip.motion.num_frames,
+                      "labels": {str(k): int(v) for k, v in zip(labels, counts)}})
+    return {"scene": f"scenes/{scene.name}", "furniture": [f.kind for f in room.furniture], "clips": clips}
+
+
+def build_corpus(out_dir: str | os.PathLike, config: CorpusConfig = CorpusConfig(), workers: int = 1,
+                 force: bool = False, progress: bool = False) -> dict:
+    """Write the corpus to ``out_dir`` and return its manifest (also written as ``corpus.json``).
+
+    Refuses a folder that already holds a corpus unless ``force``.
+
+    Example:
+        >>> import tempfile
+        >>> m = build_corpus(tempfile.mkdtemp(), CorpusConfig(scenes=1, clips_per_scene=1))  # doctest: +SKIP
+    """
+    from pets_usd.io import atomic_write_text
+    from pets_usd.species.template import default_cat
+    from pets_usd.usd.asset import write_cat_asset
+
+    out = Path(out_dir)
+    if (out / MANIFEST).exists() and not force:
+        raise OutputExistsError(out / MANIFEST)
+    out.mkdir(parents=True, exist_ok=True)
+    template = default_cat()
+    write_cat_asset(template, out / ASSET, force=force)
+    jobs = [(str(out), i, config, force) for i in range(config.scenes)]
+    results: list[dict] = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc="synth", unit="room")
+    if workers > 1 and len(jobs) > 1:
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        with multiprocessing.get_context(method).Pool(workers) as pool:
+            for r in pool.imap(_build_scene, jobs):
+                results.append(r)
+                if bar:
+                    bar.update(1)
+    else:
+        for job in jobs:
+            results.append(_build_scene(job))
+            if bar:
+                bar.update(1)
+    if bar:
+        bar.close()
+    manifest = {
+        "format": "pets-usd corpus 1",
+        "asset": ASSET,
+        "config": _jsonable(asdict(config)),
+        "scenes": results,
+    }
+    atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n", force=True)
+    return manifest
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    return x

@@ -1,0 +1,306 @@
+"""Behaviour choice from what the room affords, and collision-free paths on support surfaces.
+
+At each decision the planner lists what the cat *can* do where it stands: walk or trot
+to a reachable spot of its surface (A* over the surface's free grid, then shortcut and
+rounded), jump up onto a higher surface within reach, jump down to a lower one, turn,
+sit, lie, groom, idle; it draws one with weights that favour moving between surfaces,
+and builds it with :class:`~pets_usd.synth.behaviours.ClipBuilder`.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+import numpy as np
+
+from pets_usd.synth.gait import TROT, WALK
+from pets_usd.synth.surfaces import SurfaceMap, surface_map
+
+JUMP_UP_RANGE = (0.2, 1.0)  # height gain (metres) a cat jumps up in one go here
+JUMP_DOWN_RANGE = (0.2, 1.25)
+JUMP_REACH = (0.35, 0.95)  # horizontal take-off to landing distance (metres)
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Weights of behaviours (relative) and their durations (seconds)."""
+
+    w_walk: float = 3.0
+    w_trot: float = 1.0
+    w_jump_up: float = 3.0
+    w_jump_down: float = 3.0
+    w_turn: float = 0.8
+    w_idle: float = 0.8
+    w_sit: float = 1.0
+    w_lie: float = 0.6
+    w_groom: float = 0.6
+    walk_speed: tuple[float, float] = (0.5, 0.9)
+    trot_speed: tuple[float, float] = (1.1, 1.8)
+    hold: tuple[float, float] = (0.8, 2.5)
+
+
+class RoomPlanner:
+    """Per-room cache of surface maps and grids, and the path / jump searches."""
+
+    def __init__(self, room, cell: float = 0.05):
+        self.room = room
+        self.cell = cell
+        self.maps: dict[str, SurfaceMap] = {s.name: surface_map(room, s) for s in room.surfaces}
+        self._grids: dict[str, tuple] = {}
+
+    def grid(self, name: str):
+        if name not in self._grids:
+            self._grids[name] = self.maps[name].grid(self.cell)
+        return self._grids[name]
+
+    # ----------------------------------------------------------------- poses
+    def random_pose(self, rng, name: str, tries: int = 200):
+        """A random valid (xz, yaw) on surface ``name``, or None."""
+        m = self.maps[name]
+        s = m.surface
+        for _ in range(tries):
+            xz = np.array([rng.uniform(s.lo[0], s.hi[0]), rng.uniform(s.lo[1], s.hi[1])])
+            yaw = rng.uniform(-np.pi, np.pi)
+            if m.pose_ok(xz[None], np.array([yaw]))[0]:
+                return xz, float(yaw)
+        return None
+
+    # ----------------------------------------------------------------- paths
+    def path(self, name: str, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+        """A collision-free rounded path [P, 2] on surface ``name`` from ``start`` to ``goal``, or None."""
+        free, xs, zs = self.grid(name)
+        if not free.any():
+            return None
+        si, gi = self._cell(start, xs, zs), self._cell(goal, xs, zs)
+        if si is None or gi is None or not free[gi]:
+            return None
+        free = free.copy()
+        free[si] = True
+        cells = _astar(free, si, gi)
+        if cells is None:
+            return None
+        pts = np.array([[xs[i], zs[j]] for i, j in cells])
+        pts[0], pts[-1] = start, goal
+        pts = _shortcut(pts, free, xs, zs, self.cell)
+        pts = _chaikin(pts, 4)
+        # every pose along the path must fit (paws on, body clear), heading along the path
+        d = np.gradient(pts, axis=0)
+        yaw = np.arctan2(d[:, 0], d[:, 1])
+        dense = _resample(pts, 0.03)
+        dd = np.gradient(dense, axis=0)
+        if not self.maps[name].pose_ok(dense, np.arctan2(dd[:, 0], dd[:, 1])).all():
+            return None
+        del yaw
+        return pts
+
+    def _cell(self, xz, xs, zs):
+        i = int(round((xz[0] - xs[0]) / self.cell))
+        j = int(round((xz[1] - zs[0]) / self.cell))
+        if 0 <= i < len(xs) and 0 <= j < len(zs):
+            return (i, j)
+        return None
+
+    def random_goal(self, rng, name: str, start: np.ndarray, min_dist: float, tries: int = 20):
+        """A reachable goal at least ``min_dist`` away with its path, or None."""
+        free, xs, zs = self.grid(name)
+        cells = np.argwhere(free)
+        if len(cells) == 0:
+            return None
+        for _ in range(tries):
+            i, j = cells[rng.integers(len(cells))]
+            goal = np.array([xs[i], zs[j]])
+            if np.linalg.norm(goal - start) < min_dist:
+                continue
+            p = self.path(name, start, goal)
+            if p is not None:
+                return p
+        return None
+
+    # ----------------------------------------------------------------- jumps
+    def jump_options(self, rng, name: str, start: np.ndarray, up: bool, tries: int = 60):
+        """Candidate jumps from surface ``name``: list of (approach path or None, take-off xz, landing xz, surface)."""
+        here = self.maps[name]
+        h0 = here.surface.height
+        lo, hi = JUMP_UP_RANGE if up else JUMP_DOWN_RANGE
+        targets = [m for m in self.maps.values() if m.surface.name != name and lo <= (m.surface.height - h0) * (1 if up else -1) <= hi]
+        out = []
+        for m in targets:
+            for _ in range(tries):
+                s = m.surface
+                land = np.array([rng.uniform(s.lo[0], s.hi[0]), rng.uniform(s.lo[1], s.hi[1])])
+                ang = rng.uniform(-np.pi, np.pi)
+                dist = rng.uniform(*JUMP_REACH)
+                take = land - dist * np.array([np.sin(ang), np.cos(ang)])
+                if not here.surface.contains(take):
+                    continue
+                yaw = np.array([ang])
+                if not (here.pose_ok(take[None], yaw)[0] and m.pose_ok(land[None], yaw)[0]):
+                    continue
+                if not self._arc_clear(take, land, h0, s.height, ang):
+                    continue
+                if np.linalg.norm(take - start) < 0.05:
+                    approach = None
+                else:
+                    approach = self.path(name, start, take)
+                    if approach is None:
+                        continue
+                out.append((approach, take, land, s))
+                break
+        return out
+
+    def _arc_clear(self, take, land, h0, h1, yaw) -> bool:
+        """The body's ground rectangle above the arc must not meet a box between the two heights."""
+        hi = max(h0, h1)
+        lo = min(h0, h1)
+        for _, b in self.room.boxes():
+            if b.lo[1] >= hi + 0.35 or b.hi[1] <= lo + 0.01:
+                continue
+            # boxes reaching above the landing surface between take-off and landing block the arc
+            if b.hi[1] > hi + 0.01:
+                for u in np.linspace(0.15, 0.85, 8):
+                    p = take + u * (land - take)
+                    if b.lo[0] - 0.1 < p[0] < b.hi[0] + 0.1 and b.lo[2] - 0.1 < p[1] < b.hi[2] + 0.1:
+                        return False
+        return True
+
+
+def _astar(free: np.ndarray, start, goal):
+    nx, nz = free.shape
+    moves = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0), (-1, -1, 1.414), (-1, 1, 1.414), (1, -1, 1.414), (1, 1, 1.414)]
+    g = {start: 0.0}
+    came = {}
+    heap = [(0.0, start)]
+    gx, gz = goal
+    while heap:
+        _, cur = heapq.heappop(heap)
+        if cur == goal:
+            path = [cur]
+            while cur in came:
+                cur = came[cur]
+                path.append(cur)
+            return path[::-1]
+        ci, cj = cur
+        base = g[cur]
+        for di, dj, c in moves:
+            ni, nj = ci + di, cj + dj
+            if 0 <= ni < nx and 0 <= nj < nz and free[ni, nj]:
+                ng = base + c
+                if ng < g.get((ni, nj), np.inf):
+                    g[(ni, nj)] = ng
+                    came[(ni, nj)] = cur
+                    heapq.heappush(heap, (ng + np.hypot(ni - gx, nj - gz), (ni, nj)))
+    return None
+
+
+def _line_free(a, b, free, xs, zs, cell) -> bool:
+    n = int(np.ceil(np.linalg.norm(b - a) / (cell / 2))) + 1
+    for u in np.linspace(0, 1, n):
+        p = a + u * (b - a)
+        i = int(round((p[0] - xs[0]) / cell))
+        j = int(round((p[1] - zs[0]) / cell))
+        if not (0 <= i < len(xs) and 0 <= j < len(zs) and free[i, j]):
+            return False
+    return True
+
+
+def _shortcut(pts, free, xs, zs, cell):
+    out = [pts[0]]
+    i = 0
+    while i < len(pts) - 1:
+        j = len(pts) - 1
+        while j > i + 1 and not _line_free(pts[i], pts[j], free, xs, zs, cell):
+            j -= 1
+        out.append(pts[j])
+        i = j
+    return np.array(out)
+
+
+def _chaikin(pts, iterations: int):
+    for _ in range(iterations):
+        if len(pts) < 3:
+            return pts
+        q = 0.75 * pts[:-1] + 0.25 * pts[1:]
+        r = 0.25 * pts[:-1] + 0.75 * pts[1:]
+        mid = np.stack([q, r], 1).reshape(-1, 2)
+        pts = np.vstack([pts[:1], mid[1:-1], pts[-1:]])
+    return pts
+
+
+def _resample(pts, step):
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    arc = np.r_[0.0, np.cumsum(seg)]
+    s = np.linspace(0, arc[-1], max(2, int(arc[-1] / step) + 1))
+    return np.stack([np.interp(s, arc, pts[:, 0]), np.interp(s, arc, pts[:, 1])], -1)
+
+
+def choose_and_build(builder, planner: RoomPlanner, rng, config: PlannerConfig, frames_left: int, banned=()) -> str:
+    """Pick one behaviour the current spot affords (not in ``banned``) and append it; returns its name."""
+    st = builder.state
+    name = st.surface.name
+    fps = builder.fps
+    options = {
+        "walk": config.w_walk,
+        "trot": config.w_trot if st.surface.name == "floor" else 0.0,
+        "jump_up": config.w_jump_up,
+        "jump_down": config.w_jump_down * (2.0 if name != "floor" else 0.0),
+        "turn": config.w_turn,
+        "idle": config.w_idle,
+        "sit": config.w_sit,
+        "lie": config.w_lie,
+        "groom": config.w_groom,
+    }
+    if frames_left < 1.6 * fps:
+        options["jump_up"] = options["jump_down"] = 0.0
+    for k in banned:
+        options[k] = 0.0
+    while True:
+        keys = [k for k, w in options.items() if w > 0]
+        if not keys:
+            builder.idle(1.0)
+            return "idle"
+        w = np.array([options[k] for k in keys])
+        pick = keys[int(rng.choice(len(keys), p=w / w.sum()))]
+        if _build(pick, builder, planner, rng, config):
+            return pick
+        options[pick] = 0.0
+
+
+def _build(pick, b, planner: RoomPlanner, rng, config: PlannerConfig) -> bool:
+    st = b.state
+    name = st.surface.name
+    if pick in ("walk", "trot"):
+        path = planner.random_goal(rng, name, st.xz, 0.6 if pick == "walk" else 1.2)
+        if path is None:
+            return False
+        gait, speeds = (WALK, config.walk_speed) if pick == "walk" else (TROT, config.trot_speed)
+        b.walk_path(path, gait, rng.uniform(*speeds))
+        return True
+    if pick in ("jump_up", "jump_down"):
+        opts = planner.jump_options(rng, name, st.xz, up=(pick == "jump_up"))
+        if not opts:
+            return False
+        approach, take, land, surf = opts[int(rng.integers(len(opts)))]
+        if approach is not None:
+            b.walk_path(approach, WALK, rng.uniform(*config.walk_speed))
+        b.jump(land, surf, pick)
+        return True
+    if pick == "turn":
+        m = planner.maps[name]
+        for _ in range(10):
+            delta = rng.choice([-1, 1]) * rng.uniform(0.6, 2.8)
+            yaws = st.yaw + np.linspace(0, delta, 12)
+            if m.pose_ok(np.repeat(st.xz[None], 12, 0), yaws).all():
+                b.turn(st.yaw + delta)
+                return True
+        return False
+    hold = rng.uniform(*config.hold)
+    if pick == "idle":
+        b.idle(hold)
+    elif pick == "sit":
+        b.sit(hold)
+    elif pick == "groom":
+        b.sit(hold, groom=True)
+    elif pick == "lie":
+        b.lie(hold * 1.3)
+    return True
