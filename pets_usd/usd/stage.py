@@ -47,6 +47,12 @@ class StageFrame:
 
     @classmethod
     def from_stage(cls, stage: Usd.Stage) -> "StageFrame":
+        """The stage's frame; unauthored metadata takes USD's fallbacks (Y-up, centimetres), with a warning."""
+        if not stage.HasAuthoredMetadata("metersPerUnit"):
+            import warnings
+
+            warnings.warn(f"{stage.GetRootLayer().identifier}: no metersPerUnit authored; "
+                          "assuming USD's fallback of 0.01 (centimetres)", stacklevel=2)
         up = str(UsdGeom.GetStageUpAxis(stage))
         mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
         return cls(up if up in ("Y", "Z") else "Y", mpu if mpu > 0 else 0.01)
