@@ -1,0 +1,65 @@
+"""A writer killed mid-write (SIGKILL) leaves the previous file intact and nothing partial in its place."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from pxr import Sdf
+
+from pets_usd.io import atomic_path, remove_stale_temporaries
+
+WRITER = r"""
+import sys, numpy as np
+from pets_usd.motion import Motion
+from pets_usd.species.quad import quad_skeleton
+from pets_usd.usd.animation import write_animation
+n = int(sys.argv[2])
+m = Motion(30.0, np.repeat(np.eye(4)[None], n, 0), np.full((n, 25, 3), 0.1))
+print("start", flush=True)
+write_animation(m, sys.argv[1], quad_skeleton(), force=True)
+"""
+
+
+def test_sigkill_mid_write_keeps_previous_layer(tmp_path):
+    target = tmp_path / "anim.usda"
+    subprocess.run([sys.executable, "-c", WRITER, str(target), "30"], check=True, timeout=120)
+    before = target.read_bytes()
+    proc = subprocess.Popen([sys.executable, "-c", WRITER, str(target), "400000"], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "start"
+    time.sleep(1.5)  # inside the long Sdf authoring / export
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    assert target.read_bytes() == before  # the previous layer, intact
+    assert Sdf.Layer.OpenAsAnonymous(str(target)) is not None
+    leftovers = [p for p in tmp_path.iterdir() if p != target]
+    # whatever the killed writer left is a hidden temporary, never the target; the next writer removes it
+    assert all(p.name.startswith(".anim.") and ".tmp" in p.name for p in leftovers)
+    remove_stale_temporaries(target)
+    assert [p for p in tmp_path.iterdir()] == [target]
+
+
+def test_failed_writer_leaves_nothing(tmp_path):
+    target = tmp_path / "out.usda"
+    try:
+        with atomic_path(target) as tmp:
+            Path(tmp).write_text("partial")
+            raise RuntimeError("boom")
+    except RuntimeError:
+        pass
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_live_writers_temporaries_are_kept(tmp_path):
+    target = tmp_path / "a.usda"
+    mine = tmp_path / f".a.{os.getpid()}.xyz.tmp.usda"
+    mine.write_text("in progress")
+    dead = tmp_path / ".a.999999999.xyz.tmp.usda"
+    dead.write_text("stale")
+    assert remove_stale_temporaries(target) == [dead]
+    assert mine.exists()
