@@ -155,11 +155,10 @@ class StageScene:
 
             path = config.camera or next(iter(stage_cameras(stage)), None)
             if path is not None:
+                self.camera = usd_camera(stage, path, t0)  # raises when path is no camera
                 self.camera_path = path
                 self.camera_dynamic = camera_varies(stage, path)
-        if self.camera_path is not None:
-            self.camera = usd_camera(stage, self.camera_path, t0)
-        else:
+        if self.camera_path is None:
             self.camera = self._auto_camera(aspect, shapes)
 
         lights = stage_lights(stage, t0)

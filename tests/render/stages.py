@@ -98,11 +98,17 @@ def cube_on_plane_stage(path: Path, up: str = "Y", with_light: bool = False, mat
     return path
 
 
-def skinned_strip_stage(path: Path, method: str = "classicLinear") -> Path:
-    """A two-joint skinned strip (SkelRoot) that bends 90 degrees over frames 0..2, plus a floor."""
+def skinned_strip_stage(path: Path, method: str = "classicLinear", offset=None) -> Path:
+    """A two-joint skinned strip (SkelRoot) that bends 90 degrees over frames 0..2, plus a floor.
+
+    ``offset`` translates the SkelRoot (animated: it moves by ``offset`` per frame)."""
     stage = _new(path, start=0, end=2)
     quad_mesh(stage, "/World/Floor", [(-4, 0, 4), (4, 0, 4), (4, 0, -4), (-4, 0, -4)], color=(0.5, 0.5, 0.5))
     root = UsdSkel.Root.Define(stage, "/World/Strip")
+    if offset is not None:
+        op = root.AddTranslateOp()
+        for t in range(3):
+            op.Set(Gf.Vec3d(*(np.asarray(offset, float) * t)), Usd.TimeCode(t))
     skel = UsdSkel.Skeleton.Define(stage, "/World/Strip/Skel")
     joints = ["a", "a/b"]
     skel.CreateJointsAttr(joints)
@@ -145,5 +151,114 @@ def skinned_strip_stage(path: Path, method: str = "classicLinear") -> Path:
     binding.CreateJointWeightsPrimvar(False, 2).Set(jw)
     binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1))
     binding.CreateSkinningMethodAttr(method)
+    save_stage(stage, path)
+    return path
+
+
+def _preview_material(stage, path, color=None, texture: str | None = None, roughness=1.0, ior=1.0) -> UsdShade.Material:
+    mat = UsdShade.Material.Define(stage, path)
+    sh = UsdShade.Shader.Define(stage, f"{path}/PreviewSurface")
+    sh.CreateIdAttr("UsdPreviewSurface")
+    sh.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(roughness)
+    sh.CreateInput("ior", Sdf.ValueTypeNames.Float).Set(ior)
+    diffuse = sh.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f)
+    if texture:
+        reader = UsdShade.Shader.Define(stage, f"{path}/Reader")
+        reader.CreateIdAttr("UsdPrimvarReader_float2")
+        reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
+        reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
+        tex = UsdShade.Shader.Define(stage, f"{path}/Tex")
+        tex.CreateIdAttr("UsdUVTexture")
+        tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(texture))
+        tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.ConnectableAPI(), "result")
+        tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+        diffuse.ConnectToSource(tex.ConnectableAPI(), "rgb")
+    else:
+        diffuse.Set(Gf.Vec3f(*color))
+    mat.CreateSurfaceOutput().ConnectToSource(sh.ConnectableAPI(), "surface")
+    return mat
+
+
+def textured_card_stage(path: Path, texture_name: str = "quadrants.png") -> Path:
+    """A card at z = -3 facing the camera at the origin, st = (0,0) bottom-left .. (1,1) top-right, textured with
+    a quadrant image written beside the layer: top-left red, top-right green, bottom-left blue, bottom-right white."""
+    from pets_usd.render.outputs import write_png
+
+    img = np.zeros((16, 16, 3), np.uint8)
+    img[:8, :8] = (255, 0, 0)
+    img[:8, 8:] = (0, 255, 0)
+    img[8:, :8] = (0, 0, 255)
+    img[8:, 8:] = (255, 255, 255)
+    write_png(path.parent / texture_name, img)
+    stage = _new(path)
+    card = quad_mesh(stage, "/World/Card", [(-1, -1, -3), (1, -1, -3), (1, 1, -3), (-1, 1, -3)])
+    mat = _preview_material(stage, "/World/Looks/Card", texture=f"./{texture_name}")
+    UsdShade.MaterialBindingAPI.Apply(card.GetPrim()).Bind(mat)
+    UsdLux.DomeLight.Define(stage, "/World/Dome")
+    cam = UsdGeom.Camera.Define(stage, "/World/Cam")
+    cam.CreateFocalLengthAttr(18.0)
+    cam.CreateHorizontalApertureAttr(36.0)
+    cam.CreateVerticalApertureAttr(27.0)
+    save_stage(stage, path)
+    return path
+
+
+def subset_card_stage(path: Path) -> Path:
+    """Two quads side by side in one mesh; GeomSubsets bind the left one red and the right one green."""
+    stage = _new(path)
+    mesh = UsdGeom.Mesh.Define(stage, "/World/Card")
+    mesh.CreatePointsAttr([Gf.Vec3f(x, y, -3) for x, y in [(-1, -0.5), (0, -0.5), (1, -0.5), (1, 0.5), (0, 0.5), (-1, 0.5)]])
+    mesh.CreateFaceVertexCountsAttr([4, 4])
+    mesh.CreateFaceVertexIndicesAttr([0, 1, 4, 5, 1, 2, 3, 4])
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    mesh.CreateExtentAttr(UsdGeom.PointBased.ComputeExtent(mesh.GetPointsAttr().Get()))
+    red = _preview_material(stage, "/World/Looks/Red", color=(0.9, 0.05, 0.05))
+    green = _preview_material(stage, "/World/Looks/Green", color=(0.05, 0.9, 0.05))
+    binding = UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
+    for name, idx, mat in (("left", [0], red), ("right", [1], green)):
+        subset = binding.CreateMaterialBindSubset(name, Vt.IntArray(idx), UsdGeom.Tokens.face)
+        UsdShade.MaterialBindingAPI.Apply(subset.GetPrim()).Bind(mat)
+    binding.SetMaterialBindSubsetsFamilyType(UsdGeom.Tokens.partition)
+    UsdLux.DomeLight.Define(stage, "/World/Dome")
+    cam = UsdGeom.Camera.Define(stage, "/World/Cam")
+    cam.CreateFocalLengthAttr(18.0)
+    cam.CreateHorizontalApertureAttr(36.0)
+    cam.CreateVerticalApertureAttr(27.0)
+    save_stage(stage, path)
+    return path
+
+
+def light_stage(path: Path, kind: str, facing_down: bool = True) -> Path:
+    """A grey floor seen from above, lit only by one UsdLux light of ``kind`` 1 m above it."""
+    stage = _new(path)
+    quad_mesh(stage, "/World/Floor", [(-5, 0, 5), (5, 0, 5), (5, 0, -5), (-5, 0, -5)], color=(0.5, 0.5, 0.5))
+    cls = {"rect": UsdLux.RectLight, "disk": UsdLux.DiskLight, "sphere": UsdLux.SphereLight, "distant": UsdLux.DistantLight}[kind]
+    light = cls.Define(stage, "/World/Light")
+    light.CreateIntensityAttr(5.0)
+    xf = UsdGeom.Xformable(light.GetPrim())
+    xf.AddTranslateOp().Set(Gf.Vec3d(0, 1, 0))
+    # Lights emit along their -Z; -90 degrees about X turns -Z onto -Y (down), +90 onto +Y (up).
+    xf.AddRotateXOp().Set(-90.0 if facing_down else 90.0)
+    add_camera(stage, "/World/Cam", (0, 4, 0), (0, 0, 0), up=(0, 0, -1))
+    save_stage(stage, path)
+    return path
+
+
+def variant_stage(path: Path) -> Path:
+    """A card whose displayColor is chosen by the variant set ``look`` (red | blue), under a dome."""
+    stage = _new(path)
+    card = quad_mesh(stage, "/World/Card", [(-1, -1, -3), (1, -1, -3), (1, 1, -3), (-1, 1, -3)])
+    vset = card.GetPrim().GetVariantSets().AddVariantSet("look")
+    for name, color in (("red", (0.9, 0.05, 0.05)), ("blue", (0.05, 0.05, 0.9))):
+        vset.AddVariant(name)
+        vset.SetVariantSelection(name)
+        with vset.GetVariantEditContext():
+            card.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant).Set([Gf.Vec3f(*color)])
+    vset.SetVariantSelection("red")
+    UsdLux.DomeLight.Define(stage, "/World/Dome")
+    cam = UsdGeom.Camera.Define(stage, "/World/Cam")
+    cam.CreateFocalLengthAttr(18.0)
+    cam.CreateHorizontalApertureAttr(36.0)
+    cam.CreateVerticalApertureAttr(27.0)
     save_stage(stage, path)
     return path

@@ -1,0 +1,94 @@
+"""Skinned meshes: posed through UsdSkel, the real cat asset, and the real USD-WG assets."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+from pxr import Usd, UsdGeom, UsdSkel
+
+from pets_usd.render import render_stage
+from pets_usd.render.meshes import collect_meshes
+from pets_usd.render.outputs import read_image
+from pets_usd.usd.validate import validate_layer
+from tests.render import stages
+
+
+def _posed(path, time):
+    stage = Usd.Stage.Open(str(path))
+    (mesh,) = [m for m in collect_meshes(stage, 0.0) if m.path.endswith("/Strip/Geom")]
+    return mesh.poser.points(time)
+
+
+def test_skinned_points_match_usdskel_bake_in_world_space(tmp_path):
+    """The renderer's posed points equal UsdSkel.BakeSkinning's (then the mesh's world transform),
+    with an animated SkelRoot transform on top."""
+    path = stages.skinned_strip_stage(tmp_path / "strip.usda", offset=(0.5, 0.0, 0.25))
+    baked_path = tmp_path / "baked.usda"
+    shutil.copy(path, baked_path)
+    baked = Usd.Stage.Open(str(baked_path))
+    assert UsdSkel.BakeSkinning(baked.Traverse())
+    mesh = UsdGeom.Mesh(baked.GetPrimAtPath("/World/Strip/Geom"))
+    for t in (0.0, 1.0, 2.0):
+        local = np.asarray(mesh.GetPointsAttr().Get(t), dtype=np.float64)
+        m = np.array(mesh.ComputeLocalToWorldTransform(t))
+        expected = local @ m[:3, :3] + m[3, :3]
+        np.testing.assert_allclose(_posed(path, t), expected, atol=1e-5)
+
+
+def test_skinning_method_is_honoured(tmp_path):
+    lbs = stages.skinned_strip_stage(tmp_path / "lbs.usda", method="classicLinear")
+    dqs = stages.skinned_strip_stage(tmp_path / "dqs.usda", method="dualQuaternion")
+    np.testing.assert_allclose(_posed(lbs, 0.0), _posed(dqs, 0.0), atol=1e-6)
+    assert np.abs(_posed(lbs, 2.0) - _posed(dqs, 2.0)).max() > 0.01
+
+
+@pytest.fixture(scope="module")
+def cat_shot(tmp_path_factory):
+    from tests.render.cat_shot import write_cat_shot
+
+    return write_cat_shot(tmp_path_factory.mktemp("cat"), num_frames=6)
+
+
+def test_cat_renders_differently_at_two_frames(cat_shot, tmp_path, tiny):
+    res = render_stage(cat_shot, tmp_path / "out", tiny(width=48, height=36, spp=8, frames=(0, 5), step=5, auto_camera=True))
+    assert res.times == [0.0, 5.0] and res.camera == "auto"
+    a, b = (read_image(p)[..., :3] for p in res.png)
+    background = np.median(a.reshape(-1, 3), axis=0)
+    assert (np.abs(a - background).max(axis=2) > 0.1).sum() > 20  # the cat is in view at frame 0
+    assert (np.abs(b - background).max(axis=2) > 0.1).sum() > 20  # and at frame 5
+    assert np.abs(a - b).mean() > 0.005
+
+
+def test_cat_texture_preset_binds_and_renders(cat_shot, tmp_path, tiny):
+    from pets_usd.render import apply_texture_preset
+
+    folder = tmp_path / "asset"
+    shutil.copytree(cat_shot.parent, folder)
+    asset = folder / "cat.usda"
+    stage = Usd.Stage.Open(str(asset))
+    mat = apply_texture_preset(stage, "/Cat/Looks/Coat", "orange_tabby", folder / "textures", resolution=64)
+    stage.GetRootLayer().Save()
+    assert validate_layer(asset) == []
+    text = asset.read_text()
+    assert "@./textures/orange_tabby.png@" in text
+    assert (folder / "textures" / "orange_tabby.png").is_file()
+    plain = read_image(render_stage(cat_shot, tmp_path / "plain", tiny(width=48, height=36, frames=(0, 0))).png[0])
+    textured = read_image(render_stage(folder / "shot.usda", tmp_path / "tex", tiny(width=48, height=36, frames=(0, 0))).png[0])
+    assert np.abs(plain - textured).mean() > 0.002
+    assert str(mat) == "/Cat/Looks/Coat"
+
+
+@pytest.mark.parametrize("name", ["RiggedSimple.usdz", "RiggedFigure.usdz"])
+def test_real_usd_wg_assets_render(shared_data, tmp_path, tiny, name):
+    path = shared_data / "usd-wg" / name
+    if not path.is_file():
+        pytest.skip(f"{path} not present")
+    stage = Usd.Stage.Open(str(path))
+    first, last = stage.GetStartTimeCode(), stage.GetEndTimeCode()
+    res = render_stage(path, tmp_path / "out", tiny(width=48, height=36, frames=(first, last), step=last - first, auto_camera=True))
+    a, b = (read_image(p)[..., :3] for p in res.png)
+    background = np.median(a.reshape(-1, 3), axis=0)
+    assert (np.abs(a - background).max(axis=2) > 0.05).sum() > 10
+    assert np.abs(a - b).mean() > 0.002  # the animation moves the mesh
