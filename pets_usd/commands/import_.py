@@ -19,8 +19,8 @@ def add_parser(sub, name, help_text):
                      help="nose-to-tail-base metres that set the scale when no world scale is known (default 0.45)")
     lab.add_argument("--world-scale", type=float, default=None,
                      help="metres per export unit; overrides camera.json's bg_scale and --body-length")
-    lab.add_argument("--object-axes", choices=["gl", "cv"], default="gl",
-                     help="axes of the object space: gl = +y up, head +z (Lab4D's rest meshes; default), cv = y, z negated")
+    lab.add_argument("--object-axes", choices=["cv", "gl"], default="cv",
+                     help="axes of the object space: cv = y down, head -z (Lab4D's; default), gl = +y up, head +z")
     lab.add_argument("--world-axes", choices=["cv", "gl"], default="cv",
                      help="axes of the scene/field2world frame: cv = y down (default), gl = y up")
     lab.add_argument("--skinning", choices=["dqs", "lbs"], default="dqs", help="asset skinning method (default dqs)")

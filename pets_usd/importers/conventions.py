@@ -40,18 +40,26 @@ def cv_rigid_to_gl(pose: np.ndarray) -> np.ndarray:
 
 
 def up_axis_matrix(up: str) -> np.ndarray:
-    """[4, 4] rotation taking a source with ``up`` ("y" or "z") to Y-up.
+    """[4, 4] rotation taking a source whose up is ``up`` ("y", "z", "-y", "-z") to Y-up.
+
+    ``-y`` is a half-turn about X (y and z negated: OpenCV-style object spaces).
 
     Example:
         >>> (up_axis_matrix("z")[:3, :3] @ [0, 0, 1.0]).tolist()
         [0.0, 1.0, 0.0]
+        >>> (up_axis_matrix("-y")[:3, :3] @ [0, -1.0, 0]).tolist()
+        [0.0, 1.0, 0.0]
     """
-    up = up.lower()
+    up = up.lower().lstrip("+")
     if up == "y":
         return np.eye(4)
     if up == "z":
         return Z_UP_TO_Y_UP.copy()
-    raise ValueError(f"up axis must be 'y' or 'z', not {up!r}")
+    if up == "-y":
+        return CV_TO_GL.copy()
+    if up == "-z":
+        return CV_TO_GL @ Z_UP_TO_Y_UP
+    raise ValueError(f"up axis must be 'y', 'z', '-y' or '-z', not {up!r}")
 
 
 def unit_scale(units: str) -> float:

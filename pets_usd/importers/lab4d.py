@@ -15,9 +15,11 @@ Two layouts are read (see ../shared/REFERENCE.md):
 
 Decisions where Lab4D is silent or the export does not say:
 
-- Axes. The foreground object space is GL (+y up, head +z, left +x; the real
-  ``cat-pikachu-mesh.obj`` is), which is the canonical frame's axes (``object_axes="cv"``
-  reads an object space with y and z negated). ``field2cam`` maps into OpenCV cameras;
+- Axes. The foreground object space is Lab4D's OpenCV-style one: its GL rest skeleton
+  (+y up, head +z, left +x) with y and z negated, so y down and head towards -z. The
+  real ``cat-pikachu-mesh.obj`` is so (its legs point to +y, its tail to +z), whatever
+  its README says. ``object_axes="gl"`` reads an export whose object space is already
+  GL (the canonical frame's axes). ``field2cam`` maps into OpenCV cameras;
   the scene (background field) and ``field2world``'s world are OpenCV-like too
   (``world_axes="gl"`` if a world is already y-up); OpenCV -> USD is ``diag(1, -1, -1)``.
 - Scale. The export's unit is not metric. Metres per export unit ``s``: ``world_scale``
@@ -464,7 +466,7 @@ class Lab4DImportConfig:
         fps: frames per second of the export (Lab4D does not store it).
         body_length: nose-to-tail-base metres used for the scale when no world scale is known.
         world_scale: metres per export unit; overrides camera.json's ``bg_scale`` and ``body_length``.
-        object_axes: ``"gl"`` (+y up, head +z, as Lab4D's rest meshes) or ``"cv"`` (y and z negated).
+        object_axes: ``"cv"`` (y down, head -z: Lab4D's object space) or ``"gl"`` (+y up, head +z).
         world_axes: axes of the scene / field2world world: ``"cv"`` (y down) or ``"gl"`` (y up).
         skinning: ``"dqs"`` or ``"lbs"`` for the asset.
         top_k: influences per vertex.
@@ -473,7 +475,7 @@ class Lab4DImportConfig:
     fps: float = 30.0
     body_length: float = 0.45
     world_scale: float | None = None
-    object_axes: str = "gl"
+    object_axes: str = "cv"
     world_axes: str = "cv"
     skinning: str = "dqs"
     top_k: int = 4

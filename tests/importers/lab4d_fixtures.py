@@ -102,7 +102,8 @@ def write_lab4d_export(folder: Path, layout: str = "main", mesh_path: Path | Non
     # fitted into its bounding box), else the template's mesh in export units.
     if mesh_path is not None:
         mesh = trimesh.load(str(mesh_path), process=False, maintain_order=True)
-        pts, faces = np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces)
+        # Lab4D's rest meshes are in OpenCV-style object axes (y down, head -z): work in GL here
+        pts, faces = np.asarray(mesh.vertices, dtype=np.float64) @ CV.T, np.asarray(mesh.faces)
         lo, hi = pts.min(0), pts.max(0)
         sk_lo, sk_hi = rest.min(0), rest.max(0)
         k = 0.8 * (hi[2] - lo[2]) / (sk_hi[2] - sk_lo[2])
@@ -188,10 +189,15 @@ def write_lab4d_export(folder: Path, layout: str = "main", mesh_path: Path | Non
             off += len(v)
         save_obj(path, np.concatenate(vs), np.concatenate(fs))
 
-    motion = {"field2cam": frames(f2c_fg), "t_articulation": frames(tart), "joint_so3": frames(so3)}
+    # The files hold Lab4D's OpenCV-style object space: y and z negated (C = diag(1, -1, -1)).
+    C4 = np.diag([1.0, -1.0, -1.0, 1.0])
+    motion = {"field2cam": frames(f2c_fg @ C4), "t_articulation": frames(C4 @ tart @ C4),
+              "joint_so3": frames(so3 @ CV.T)}
+    pts_file = pts @ CV.T
+    posed_file = posed @ CV.T
     if layout == "main":
         cate = "cat"
-        save_obj(folder / f"{cate}.obj", pts, faces)
+        save_obj(folder / f"{cate}.obj", pts_file, faces)
         (folder / f"{cate}-motion.json").write_text(json.dumps(motion))
         for i, fid in enumerate(ids):
             cam = f2c_fg[i]
@@ -199,13 +205,13 @@ def write_lab4d_export(folder: Path, layout: str = "main", mesh_path: Path | Non
             if with_bones:
                 bone_obj(folder / f"{cate}-{fid:05d}-bone.obj", i, cam)
     else:
-        save_obj(folder / "fg-mesh.obj", pts, faces)
+        save_obj(folder / "fg-mesh.obj", pts_file, faces)
         (folder / "fg").mkdir(parents=True, exist_ok=True)
         (folder / "fg" / "motion.json").write_text(json.dumps(motion))
         for i, fid in enumerate(ids):
-            save_obj(folder / "fg" / "mesh" / f"{fid:05d}.obj", posed[i], faces)
+            save_obj(folder / "fg" / "mesh" / f"{fid:05d}.obj", posed_file[i], faces)
             if with_bones:
-                bone_obj(folder / "fg" / "bone" / f"{fid:05d}.obj", i, np.eye(4))
+                bone_obj(folder / "fg" / "bone" / f"{fid:05d}.obj", i, C4)
         if with_bg:
             ground = trimesh.creation.box(extents=[20 * body, 0.01 * body, 20 * body])
             ground.apply_translation([0, 0.35 * body, 4 * body])  # y down: the floor below the cat
