@@ -27,15 +27,17 @@ class SkinProbe:
     leg_of: np.ndarray
 
 
-def make_probe(template, legs, stride: int = 1) -> SkinProbe:
-    """Every ``stride``-th vertex plus every paw vertex (dominated by a leg's end or paw joint)."""
+def make_probe(template, legs, stride: int = 1, paw_stride: int = 1) -> SkinProbe:
+    """Every ``stride``-th vertex plus every ``paw_stride``-th paw vertex (dominated by a leg's end or paw joint)."""
     dom = template.dominant_joint()
     leg_of = np.full(template.num_vertices, -1)
     for k, leg in enumerate(legs):
         leg_of[np.isin(dom, (leg.end, leg.paw))] = k
     keep = np.zeros(template.num_vertices, dtype=bool)
     keep[::stride] = True
-    keep |= leg_of >= 0
+    paws = np.flatnonzero(leg_of >= 0)
+    keep[paws[::paw_stride]] = True
+    keep[paws[np.argsort(template.points[paws, 1])[:64]]] = True  # the soles always
     ids = np.flatnonzero(keep)
     return SkinProbe(ids, leg_of[ids])
 
@@ -79,10 +81,20 @@ def stance_error(verts: np.ndarray, probe: SkinProbe, contact: np.ndarray, suppo
 def penetration_depth(verts: np.ndarray, boxes) -> np.ndarray:
     """Per frame [T]: the deepest any vertex reaches inside any box (metres, 0 if none)."""
     depth = np.zeros(verts.shape[0])
+    fmin, fmax = verts.min(1), verts.max(1)  # [T, 3] per-frame bounds, to skip far boxes
     for _, b in boxes:
         lo, hi = np.asarray(b.lo), np.asarray(b.hi)
-        inside = np.minimum(verts - lo, hi - verts).min(-1)  # [T, M] > 0 inside
-        depth = np.maximum(depth, inside.max(-1).clip(0))
+        frames = np.flatnonzero(((fmax > lo) & (fmin < hi)).all(-1))
+        if len(frames) == 0:
+            continue
+        v = verts[frames]  # [t, M, 3]
+        m = ((v > lo) & (v < hi)).all(-1)  # [t, M] strictly inside
+        if not m.any():
+            continue
+        t_idx, v_idx = np.nonzero(m)
+        p = v[t_idx, v_idx]
+        inside = np.minimum(p - lo, hi - p).min(-1)
+        np.maximum.at(depth, frames[t_idx], inside)
     return depth
 
 

@@ -30,7 +30,8 @@ class ClipConfig:
         floor_start: probability that a clip starts on the floor.
         contact_tol: metres a stance paw may be off its surface (checked on the probe).
         penetration_tol: metres any probed vertex may reach into furniture, walls or floor.
-        probe_stride: every n-th template vertex is checked (paw vertices always are).
+        probe_stride: every n-th template vertex is checked.
+        paw_stride: every n-th paw vertex is checked (the lowest sole vertices always are).
         planner: behaviour weights and durations.
     """
 
@@ -39,7 +40,8 @@ class ClipConfig:
     floor_start: float = 0.6
     contact_tol: float = 0.008
     penetration_tol: float = 0.008
-    probe_stride: int = 8
+    probe_stride: int = 12
+    paw_stride: int = 3
     planner: PlannerConfig = PlannerConfig()
 
 
@@ -78,7 +80,7 @@ def make_clip(room, template, rng: np.random.Generator, config: ClipConfig = Cli
     """
     planner = planner or RoomPlanner(room)
     rig = rig or CatRig(template.skeleton, template)
-    probe = make_probe(template, rig.legs, config.probe_stride)
+    probe = make_probe(template, rig.legs, config.probe_stride, config.paw_stride)
     n_target = int(round(rng.uniform(*config.seconds) * config.fps))
     start = None
     names = [s.name for s in room.surfaces if s.name != "floor" and s.area > 0.12]

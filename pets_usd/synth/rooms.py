@@ -169,7 +169,26 @@ def _box_mesh(boxes: list[Box]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array(pts, dtype=np.float64), np.full(6 * len(boxes), 4, dtype=np.int32), np.concatenate(idx).ravel()
 
 
-def _define_mesh(stage, path: str, points, counts, indices, color) -> None:
+def _grid_mesh(origin, u, v, cell: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A planar grid of quads spanning ``origin + a u + b v`` (a, b in [0, 1]), cells at most ``cell`` metres.
+
+    Large planes are split so that area-weighted sampling near a point and distance queries
+    see triangles close to that point.
+    """
+    origin, u, v = (np.asarray(x, dtype=np.float64) for x in (origin, u, v))
+    nu = max(1, int(np.ceil(np.linalg.norm(u) / cell)))
+    nv = max(1, int(np.ceil(np.linalg.norm(v) / cell)))
+    a, b = np.meshgrid(np.linspace(0, 1, nu + 1), np.linspace(0, 1, nv + 1), indexing="ij")
+    pts = origin + a.reshape(-1, 1) * u + b.reshape(-1, 1) * v
+    idx = []
+    for i in range(nu):
+        for j in range(nv):
+            k = i * (nv + 1) + j
+            idx.append([k, k + 1, k + nv + 2, k + nv + 1])
+    return pts, np.full(nu * nv, 4, dtype=np.int32), np.asarray(idx, dtype=np.int32).ravel()
+
+
+def _define_mesh(stage, path: str, points, counts, indices, color, double_sided: bool = False) -> None:
     from pxr import Gf, UsdGeom, Vt
 
     mesh = UsdGeom.Mesh.Define(stage, path)
@@ -177,7 +196,7 @@ def _define_mesh(stage, path: str, points, counts, indices, color) -> None:
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.asarray(counts, dtype=np.int32)))
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.asarray(indices, dtype=np.int32)))
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
-    mesh.CreateDoubleSidedAttr(False)
+    mesh.CreateDoubleSidedAttr(bool(double_sided))
     p = np.asarray(points, dtype=np.float64)
     mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, p.min(0))), Gf.Vec3f(*map(float, p.max(0)))]))
     mesh.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant).Set(Vt.Vec3fArray([Gf.Vec3f(*color)]))
@@ -197,19 +216,20 @@ def room_to_stage(room: Room, comment: str | None = None):
     stage = new_stage()
     root = UsdGeom.Xform.Define(stage, "/Room")
     x, z = room.size
-    _define_mesh(
-        stage,
-        "/Room/Floor",
-        [(-x / 2, 0, -z / 2), (-x / 2, 0, z / 2), (x / 2, 0, z / 2), (x / 2, 0, -z / 2)],
-        [4],
-        [0, 1, 2, 3],
-        (0.55, 0.5, 0.45),
-    )
+    # floor facing +Y, walls facing into the room, as grids of cells of at most 0.5 m
+    pts, counts, idx = _grid_mesh((-x / 2, 0, -z / 2), (x, 0, 0), (0, 0, z))
+    _define_mesh(stage, "/Room/Floor", pts, counts, idx, (0.55, 0.5, 0.45))
     UsdGeom.Scope.Define(stage, "/Room/Walls")
-    for name, box in room.boxes():
-        if name.startswith("wall"):
-            pts, counts, idx = _box_mesh([box])
-            _define_mesh(stage, f"/Room/Walls/{name.capitalize()}", pts, counts, idx, (0.85, 0.84, 0.8))
+    h = room.wall_height
+    walls = {
+        "Wall0": ((-x / 2, 0, -z / 2), (x, 0, 0), (0, h, 0)),
+        "Wall1": ((x / 2, 0, z / 2), (-x, 0, 0), (0, h, 0)),
+        "Wall2": ((-x / 2, 0, z / 2), (0, 0, -z), (0, h, 0)),
+        "Wall3": ((x / 2, 0, -z / 2), (0, 0, z), (0, h, 0)),
+    }
+    for name, (o, u, v) in walls.items():
+        pts, counts, idx = _grid_mesh(o, v, u)
+        _define_mesh(stage, f"/Room/Walls/{name}", pts, counts, idx, (0.85, 0.84, 0.8), double_sided=True)
     UsdGeom.Scope.Define(stage, "/Room/Furniture")
     for f in room.furniture:
         prim = UsdGeom.Xform.Define(stage, f"/Room/Furniture/{f.name}").GetPrim()
