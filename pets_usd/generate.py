@@ -108,8 +108,14 @@ def _format_stage_point(p_canonical: np.ndarray, frame: StageFrame) -> str:
 
 
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
-                   progress: bool = False) -> list[Motion]:
-    """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames."""
+                   progress: bool = False, timings: dict | None = None) -> list[Motion]:
+    """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
+
+    ``timings`` (if given) accumulates seconds spent in ``"sampling"`` (scene conditions) and ``"model"``.
+    """
+    timings = {} if timings is None else timings
+    timings.setdefault("sampling", 0.0)
+    timings.setdefault("model", 0.0)
     import torch
 
     from pets_usd.data.conditions import ConditionConfig, build_conditions
@@ -131,10 +137,14 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         a0 = np.zeros((template.skeleton.num_joints, 3), dtype=np.float32)
         roots, arts = [pose[None]], [a0[None].astype(np.float64)]
         for _ in range(clips):
+            t0 = time.perf_counter()
             cond = build_conditions(scene, pose, template, cond_cfg, rng)
+            t1 = time.perf_counter()
             inputs = {k: torch.from_numpy(np.asarray(cond[k], dtype=np.float32)) for k in ("p_bg", "p_limb", "d_fg", "g0")}
             inputs["a0"] = torch.from_numpy(a0)
             g, a = model.sample(inputs, 1, gen)
+            timings["sampling"] += t1 - t0
+            timings["model"] += time.perf_counter() - t1
             world = cond["start_frame"] @ g[0].double().numpy()
             roots.append(world[1:])
             arts.append(a[0, 1:].double().numpy())
@@ -236,12 +246,11 @@ def generate(
     t0 = time.perf_counter()
     model = model or load_generator_model(config.checkpoint)
     timings["model_load"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
     fps_scene = stage.GetTimeCodesPerSecond() if stage.HasAuthoredMetadata("timeCodesPerSecond") else model.cfg.fps
     num_frames = int(round(config.seconds * model.cfg.fps)) + 1
-    motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed, progress)
+    motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
+                             progress, timings)
     motions = [resample(m, fps_scene) for m in motions]
-    timings["model"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     written: list[Path] = []

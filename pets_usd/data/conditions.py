@@ -57,12 +57,16 @@ def sample_surface(points: np.ndarray, faces: np.ndarray, count: int, rng: np.ra
 
 
 def crop_near(scene: SceneMesh, centre: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """Triangles (points, faces) with a corner within ``radius`` (horizontally) of ``centre`` [3]."""
-    d = np.linalg.norm((scene.points - centre)[:, [0, 2]], axis=1) < radius
-    keep = d[scene.faces].any(1)
-    if not keep.any():
-        return scene.points, scene.faces
-    return scene.points, scene.faces[keep]
+    """Triangles (points, faces), compacted, with a corner within ``radius`` (horizontally) of ``centre`` [3].
+
+    Falls back to the whole scene when nothing is that near.
+    """
+    delta = scene.points[:, [0, 2]] - centre[[0, 2]]
+    near = np.einsum("ij,ij->i", delta, delta) < radius * radius
+    keep = near[scene.faces].any(1)
+    faces = scene.faces[keep] if keep.any() else scene.faces
+    used, inverse = np.unique(faces.ravel(), return_inverse=True)
+    return scene.points[used], inverse.reshape(-1, 3)
 
 
 def body_centre(template: CatTemplate) -> np.ndarray:
@@ -80,12 +84,37 @@ def limb_points(template: CatTemplate, count: int) -> np.ndarray:
 
 
 def distance_to_scene(points: np.ndarray, faces: np.ndarray, query: np.ndarray) -> np.ndarray:
-    """Exact distance [N] from query points [N, 3] to the triangles."""
-    import trimesh
-
-    mesh = trimesh.Trimesh(points, faces, process=False)
-    _, dist, _ = trimesh.proximity.closest_point(mesh, np.atleast_2d(query))
-    return dist
+    """Exact distance [N] from query points [N, 3] to the nearest triangle (Ericson's closest point)."""
+    a, b, c = (points[faces[:, k]] for k in range(3))
+    out = []
+    for p in np.atleast_2d(query):
+        ab, ac, ap = b - a, c - a, p - a
+        d1, d2 = (ab * ap).sum(1), (ac * ap).sum(1)
+        bp = p - b
+        d3, d4 = (ab * bp).sum(1), (ac * bp).sum(1)
+        cp = p - c
+        d5, d6 = (ab * cp).sum(1), (ac * cp).sum(1)
+        vc = d1 * d4 - d3 * d2
+        vb = d5 * d2 - d1 * d6
+        va = d3 * d6 - d5 * d4
+        denom = va + vb + vc
+        denom = np.where(np.abs(denom) < 1e-30, 1e-30, denom)
+        v, w = vb / denom, vc / denom
+        closest = a + ab * v[:, None] + ac * w[:, None]  # interior
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cases = [
+                ((d1 <= 0) & (d2 <= 0), a),
+                ((d3 >= 0) & (d4 <= d3), b),
+                ((d6 >= 0) & (d5 <= d6), c),
+                ((vc <= 0) & (d1 >= 0) & (d3 <= 0), a + ab * np.nan_to_num(d1 / (d1 - d3))[:, None]),
+                ((vb <= 0) & (d2 >= 0) & (d6 <= 0), a + ac * np.nan_to_num(d2 / (d2 - d6))[:, None]),
+                ((va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0),
+                 b + (c - b) * np.nan_to_num((d4 - d3) / ((d4 - d3) + (d5 - d6)))[:, None]),
+            ]
+        for mask, point in reversed(cases):
+            closest = np.where(mask[:, None], point, closest)
+        out.append(np.sqrt(((closest - p) ** 2).sum(1).min()))
+    return np.array(out)
 
 
 def build_conditions(scene: SceneMesh, start_pose: np.ndarray, template: CatTemplate,

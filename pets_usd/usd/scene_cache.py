@@ -29,13 +29,14 @@ def cache_dir() -> Path:
 def stage_key(stage: Usd.Stage, time, exclude: tuple[str, ...]) -> str:
     """A digest of every layer the stage uses (path, size, mtime), the time code and exclusions."""
     h = hashlib.sha256(_VERSION.encode())
-    for layer in sorted(stage.GetUsedLayers(), key=lambda l: l.identifier):
+    layers = [(layer.ExportToString() if layer.anonymous else layer.identifier, layer) for layer in stage.GetUsedLayers()]
+    for name, layer in sorted(layers, key=lambda x: x[0]):
         real = layer.realPath
-        h.update(layer.identifier.encode())
+        h.update(name.encode())
         if real and os.path.exists(real):
             st = os.stat(real)
             h.update(f"{st.st_size}:{st.st_mtime_ns}".encode())
-        else:
+        elif not layer.anonymous:
             h.update(layer.ExportToString().encode())
     h.update(repr((time, tuple(exclude))).encode())
     return h.hexdigest()[:32]
