@@ -208,3 +208,12 @@ def write_report(result: EvalResult, out_dir: str | os.PathLike, title: str = "M
     plt.close(fig)
     written.append(out / "per_clip.png")
     return written
+
+
+def ablation_rows(results: Mapping[str, Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """One object per row (``name`` + each metric by name) from {row name: metrics.json document}."""
+    rows = []
+    for name, doc in results.items():
+        m = doc["metrics"] if "metrics" in doc else doc
+        rows.append({"name": name, **{k: float(m[k]) for k in METRICS if k in m}})
+    return rows

@@ -2,9 +2,11 @@
 
 Run under ``torchrun --nproc_per_node N`` it trains data-parallel (gloo on CPU, nccl on GPU):
 each process takes every N-th sample of the same global batch, so N processes compute the same
-update as one process on the whole batch. All randomness (data order, augmentation,
-reparameterisation noise) is drawn per sample from generators seeded by (seed, step, position),
-so a resumed run continues exactly as an uninterrupted one.
+update as one process on the whole batch. All randomness (data order, reparameterisation noise)
+is drawn per sample from generators seeded by (seed, step, position), so a resumed run continues
+exactly as an uninterrupted one. The paper's augmentation (a random yaw + shift of motion and
+scene together) is the dataset's (pets_usd.data.augment): the training split is read
+``augment_draws`` times into memory and epoch e reads pass e % augment_draws.
 
 Run folder layout::
 
@@ -59,9 +61,7 @@ class TrainConfig:
     val_fraction: float = 0.1  # held out when the dataset has no split of its own
     max_val_clips: int = 64
     grad_clip: float = 1.0
-    augment_prob: float = 0.5  # share of samples given a random rigid motion of scene + motion
-    augment_yaw_deg: float = 180.0
-    augment_translation_m: float = 0.25
+    augment_draws: int = 3  # passes over an augmenting dataset held in memory; epoch e uses pass e % draws
     num_threads: int = 0  # torch.set_num_threads (0 = leave as is)
 
     def to_dict(self) -> dict[str, Any]:
@@ -117,17 +117,17 @@ def split_indices(n: int, val_fraction: float, seed: int) -> tuple[list[int], li
 
 
 def sample_generator(seed: int, step: int, position: int, stream: int) -> torch.Generator:
-    """Generator for one sample of one step (stream: 0 augmentation, 1 latent noise)."""
+    """Generator for one sample of one step (stream 1: latent noise)."""
     return torch.Generator().manual_seed(((seed * 1_000_003 + step) * 4096 + position) * 4 + stream)
 
 
-def global_batch(step: int, batch_size: int, n: int, seed: int) -> list[int]:
-    """Indices (into the training set) of the global batch of ``step``: epoch-wise shuffles."""
+def global_batch(step: int, batch_size: int, n: int, seed: int) -> list[tuple[int, int]]:
+    """(epoch, index into the training set) of each sample of the global batch of ``step``:
+    a fresh seeded shuffle every epoch."""
     out = []
     for k in range(step * batch_size, (step + 1) * batch_size):
         epoch, pos = divmod(k, n)
-        perm = _epoch_perm(epoch, n, seed)
-        out.append(perm[pos])
+        out.append((epoch, _epoch_perm(epoch, n, seed)[pos]))
     return out
 
 
@@ -143,35 +143,10 @@ def _epoch_perm(epoch: int, n: int, seed: int) -> list[int]:
     return _PERM_CACHE[key]
 
 
-def augment_sample(sample: dict[str, torch.Tensor], cfg: TrainConfig, gen: torch.Generator) -> dict[str, torch.Tensor]:
-    """The paper's augmentation: one random rigid motion (yaw about +Y, horizontal shift) applied to
-    the background points and the trajectory together. dG, A, P_limb and D_fg are invariant to it.
-
-    Args:
-        sample: one unbatched clip ("p_bg" [N, 3], "g" [T+1, 4, 4], ...).
-    """
-    from pets_usd.geometry.rotations import yaw_matrix
-    from pets_usd.geometry.se3 import make_rigid, transform_points
-
-    u = torch.rand(4, generator=gen)
-    if u[0] >= cfg.augment_prob:
-        return sample
-    yaw = (u[1] * 2 - 1) * math.radians(cfg.augment_yaw_deg)
-    shift = (u[2:4] * 2 - 1) * cfg.augment_translation_m
-    m = make_rigid(yaw_matrix(yaw), torch.stack([shift[0], torch.zeros(()), shift[1]])).to(sample["g"].dtype)
-    out = dict(sample)
-    out["p_bg"] = transform_points(m, sample["p_bg"])
-    out["g"] = m @ sample["g"]
-    return out
-
-
-def make_batch(data: Mapping[str, torch.Tensor], indices: Sequence[int], step: int, positions: Sequence[int], cfg: TrainConfig) -> dict[str, torch.Tensor]:
-    """Gather and augment the samples of one (local) batch."""
-    samples = []
-    for i, pos in zip(indices, positions):
-        s = {k: v[i] for k, v in data.items()}
-        samples.append(augment_sample(s, cfg, sample_generator(cfg.seed, step, pos, 0)))
-    return {k: torch.stack([s[k] for s in samples]) for k in data}
+def make_batch(draws: Sequence[Mapping[str, torch.Tensor]], items: Sequence[tuple[int, int]]) -> dict[str, torch.Tensor]:
+    """Gather one (local) batch from (epoch, index) items; epoch e reads augmentation pass e % len(draws)."""
+    keys = list(draws[0])
+    return {k: torch.stack([draws[e % len(draws)][k][i] for e, i in items]) for k in keys}
 
 
 def latent_noise(model_cfg: ModelConfig, seed: int, step: int, positions: Sequence[int]) -> tuple[torch.Tensor, torch.Tensor]:
@@ -341,7 +316,10 @@ def train(
         val_source = val_set
     if not tr_idx:
         raise PetsError("the training set is empty")
-    data = stack_clips(train_set, tr_idx, progress and dist_info.main)
+    # an augmenting dataset (pets_usd.data.ClipDataset, train split) gives a new draw on every read
+    augmenting = bool(getattr(getattr(train_set, "config", None), "augment", False)) and getattr(train_set, "split", "") == "train"
+    draws = [stack_clips(train_set, tr_idx, progress and dist_info.main) for _ in range(train_cfg.augment_draws if augmenting else 1)]
+    data = draws[0]
     val_data = stack_clips(val_source, va_idx[: train_cfg.max_val_clips], progress and dist_info.main) if va_idx else {}
     n = len(tr_idx)
 
@@ -370,8 +348,8 @@ def train(
     model.train()
     last = {}
     for step in range(start, end):
-        gidx = global_batch(step, train_cfg.batch_size, n, train_cfg.seed)
-        batch = make_batch(data, [gidx[p] for p in positions], step, positions, train_cfg)
+        items = global_batch(step, train_cfg.batch_size, n, train_cfg.seed)
+        batch = make_batch(draws, [items[p] for p in positions])
         batch = {k: v.to(dist_info.device) for k, v in batch.items()}
         eps_g, eps_a = latent_noise(model_cfg, train_cfg.seed, step, positions)
         out = net(batch, eps_g.to(dist_info.device), eps_a.to(dist_info.device))
@@ -412,13 +390,23 @@ def _dg(g: torch.Tensor) -> torch.Tensor:
     return relative_steps(g)
 
 
-def open_clip_dataset(folder: str | os.PathLike, model_cfg: ModelConfig, split: str | None):
+def open_clip_dataset(folder: str | os.PathLike, model_cfg: ModelConfig, split: str = "all", training: bool = False,
+                      progress: bool = False):
     """Open a corpus folder with pets_usd.data.ClipDataset -> (dataset, validation dataset or None).
 
-    ``split`` "train" also returns the corpus's validation split when it has one.
+    Args:
+        split: "train", "val" (the corpus's held-out scenes) or "all".
+        training: the training view: ``split`` must be "train"; it is augmented, and the held-out
+            scenes come back as the validation set (None when there are none).
+
+    The scene split is the dataset's (DataConfig.val_fraction, seed 0), the same for every run.
     """
-    try:
-        from pets_usd.data import ClipDataset  # noqa: F401
-    except ImportError as exc:
-        raise PetsError(f"{folder}: the dataset reader pets_usd.data is not available ({exc})") from None
-    raise PetsError(f"{folder}: dataset adapter not written yet")
+    from pets_usd.data import ClipDataset, DataConfig
+
+    base = dict(T=model_cfg.num_steps, n_bg=model_cfg.num_bg_points, n_limb=model_cfg.num_limb_points,
+                cache_dir=os.environ.get("PETS_USD_CACHE") or None)
+    if training:
+        train_set = ClipDataset(folder, DataConfig(**base, augment=True), split="train", progress=progress)
+        val_set = ClipDataset(folder, DataConfig(**base, augment=False), split="val")
+        return train_set, (val_set if len(val_set) else None)
+    return ClipDataset(folder, DataConfig(**base, augment=False), split=split, progress=progress), None

@@ -34,8 +34,9 @@ def _weights(run: Path):
 
 def test_global_batches_cover_every_clip_each_epoch():
     seen = sum((global_batch(s, 4, 12, 0) for s in range(3)), [])
-    assert sorted(seen) == list(range(12))
-    assert global_batch(3, 4, 12, 0) != global_batch(0, 4, 12, 0)
+    assert sorted(i for _, i in seen) == list(range(12)) and {e for e, _ in seen} == {0}
+    nxt = global_batch(3, 4, 12, 0)
+    assert {e for e, _ in nxt} == {1} and [i for _, i in nxt] != [i for _, i in global_batch(0, 4, 12, 0)]
     tr, va = split_indices(20, 0.1, 0)
     assert len(va) == 2 and not set(tr) & set(va) and len(tr) + len(va) == 20
 
@@ -43,7 +44,7 @@ def test_global_batches_cover_every_clip_each_epoch():
 def test_overfit_one_clip_recon_falls_tenfold(tmp_path):
     clip = [synthetic_clip(5)]
     cfg = tiny_config(channels=32, hidden=64, latent_trajectory=4, latent_articulation=4)
-    tc = TrainConfig(steps=300, batch_size=4, lr=2e-3, val_every=300, checkpoint_every=300, augment_prob=0.0, seed=1)
+    tc = TrainConfig(steps=300, batch_size=4, lr=2e-3, val_every=300, checkpoint_every=300, seed=1)
     res = train(tmp_path / "run", clip, clip, cfg, tc)
     m = load_model(tmp_path / "run" / "model.safetensors")
     fresh = train(tmp_path / "run0", clip, clip, cfg, TrainConfig(steps=0, batch_size=4, seed=1))

@@ -13,8 +13,8 @@ def add_parser(sub, name, help_text):
     p.add_argument("--checkpoint", required=True, metavar="CKPT", help="checkpoint (.safetensors with its .json, a folder "
                    "holding model.safetensors, a run folder, or 'default' for the shipped model)")
     p.add_argument("--data", required=True, metavar="DIR", help="corpus folder with the evaluation clips")
-    p.add_argument("--split", default="test", help="corpus split to evaluate when the corpus has splits (default: test; "
-                   "'all' for every clip)")
+    p.add_argument("--split", default="val", choices=("val", "train", "all"), help="which clips of the corpus: 'val' = its "
+                   "held-out scenes (default; the split `pets-usd train` validates on), 'train', or 'all'")
     p.add_argument("--samples", type=int, default=10, metavar="N", help="samples per clip for Diversity, APD, minADE (default 10)")
     p.add_argument("--max-clips", type=int, metavar="N", help="evaluate at most N clips")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the sample draws (default 0)")
@@ -37,7 +37,7 @@ def run(args) -> int:
     model = load_default_model() if args.checkpoint == "default" else load_model(args.checkpoint)
     if not Path(args.data).is_dir():
         raise InputError(args.data, "corpus folder not found")
-    clips, _ = open_clip_dataset(args.data, model.cfg, None if args.split == "all" else args.split)
+    clips, _ = open_clip_dataset(args.data, model.cfg, args.split, progress=not args.quiet)
     if len(clips) == 0:
         raise InputError(args.data, f"no clips in split {args.split!r}")
     res = evaluate(model, clips, num_samples=args.samples, seed=args.seed, max_clips=args.max_clips, progress=not args.quiet)

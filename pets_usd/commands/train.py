@@ -49,9 +49,9 @@ def run(args) -> int:
         model_cfg = dataclasses.replace(model_cfg, use_dfg=False)
     if not Path(args.data).is_dir():
         raise InputError(args.data, "corpus folder not found")
-    train_set, val_set = open_clip_dataset(args.data, model_cfg, "train")
+    train_set, val_set = open_clip_dataset(args.data, model_cfg, "train", training=True, progress=not args.quiet)
     if args.val_data:
-        val_set, _ = open_clip_dataset(args.val_data, model_cfg, None)
+        val_set, _ = open_clip_dataset(args.val_data, model_cfg, "all")
     res = train(
         args.output,
         train_set,
