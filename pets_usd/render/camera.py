@@ -131,6 +131,12 @@ class FramingConfig:
     min_radius_m: float = 0.4
 
 
+def _direction(front, left, up, az_deg: float, el_deg: float) -> np.ndarray:
+    az, el = math.radians(az_deg), math.radians(el_deg)
+    d = math.cos(el) * (math.cos(az) * front + math.sin(az) * left) + math.sin(el) * up
+    return d / np.linalg.norm(d)
+
+
 def frame_path(
     bounds_min: np.ndarray,
     bounds_max: np.ndarray,
@@ -139,18 +145,32 @@ def frame_path(
     aspect: float,
     meters_per_unit: float = 1.0,
     config: FramingConfig | None = None,
-    free_distance=None,
+    ray_distance=None,
+    subject_points: np.ndarray | None = None,
 ) -> CameraPose:
     """A three-quarter-view camera that sees the whole box ``[bounds_min, bounds_max]``.
+
+    Candidate views are tried in order of preference (the configured azimuth on
+    either side, then the back three-quarters, front, sides, back; at the
+    configured elevation, then higher ones). With ``ray_distance`` (the scene
+    without the subject), a camera that would sit behind a wall is moved in
+    front of it, and the view that sees the most of ``subject_points`` without
+    furniture in the way wins (earlier candidates win ties).
 
     Args:
         bounds_min, bounds_max: world box of the subject over all frames [3].
         front: the subject's facing direction [3] (world).
         up: the stage's up axis [3].
         aspect: image width / height.
-        free_distance: optional ``f(origin[3], direction[3]) -> float`` giving the
-            distance to the nearest scene surface along a ray; used to keep the
-            camera out of walls by trying other azimuths, then moving closer.
+        meters_per_unit: stage units, for :attr:`FramingConfig.min_radius_m`.
+        ray_distance: optional ``f(origins[N, 3], directions[N, 3]) -> t[N]``,
+            the distance to the nearest static surface along each ray (inf = none).
+        subject_points: world points [K, 3] on the subject along its path.
+
+    Example:
+        >>> cam = frame_path(np.zeros(3) - 1, np.zeros(3) + 1, np.array([0, 0, 1.0]), np.array([0, 1.0, 0]), 4 / 3)
+        >>> bool(np.dot(cam.forward, [0, 0, 1.0]) < 0)  # looks back at the front of the subject
+        True
     """
     cfg = config or FramingConfig()
     lo, hi = np.asarray(bounds_min, float), np.asarray(bounds_max, float)
@@ -167,19 +187,28 @@ def frame_path(
     distance = radius / math.sin(min(fov_x, fov_y) / 2.0)
     # Aim a little below the centre of the path so that the floor under it shows.
     target = centre - up * radius * 0.1
-    el = math.radians(cfg.elevation)
-    best = None
-    for az_deg in (cfg.azimuth, -cfg.azimuth, 180 - cfg.azimuth, cfg.azimuth - 180, 0.0, 90.0, -90.0, 180.0):
-        az = math.radians(az_deg)
-        d = math.cos(el) * (math.cos(az) * front + math.sin(az) * left) + math.sin(el) * up
-        d = d / np.linalg.norm(d)
-        free = math.inf if free_distance is None else float(free_distance(target + d * radius, d)) + radius
-        if free >= distance:
-            best = (distance, d)
-            break
-        if best is None or free > best[0]:
-            best = (free * 0.9, d)
-    dist, d = best
-    eye = target + d * dist
+    a = cfg.azimuth
+    candidates = [(az, el) for el in (cfg.elevation, cfg.elevation + 18.0, cfg.elevation + 36.0)
+                  for az in (a, -a, 180 - a, a - 180, 0.0, 90.0, -90.0, 180.0)]
+    dirs = np.array([_direction(front, left, up, az, el) for az, el in candidates])
+    dists = np.full(len(dirs), distance)
+    if ray_distance is not None:
+        # Start the wall test at the edge of the subject's sphere, so the subject's own furniture
+        # does not count as a wall.
+        free = np.asarray(ray_distance(target + dirs * radius * 0.5, dirs), float) + radius * 0.5
+        dists = np.minimum(distance, np.maximum(free * 0.9, radius * 0.25))
+    eyes = target + dirs * dists[:, None]
+    best = 0
+    if ray_distance is not None and subject_points is not None and len(subject_points):
+        pts = np.asarray(subject_points, float)
+        o = np.repeat(eyes, len(pts), axis=0)
+        v = np.tile(pts, (len(eyes), 1)) - o
+        length = np.linalg.norm(v, axis=1)
+        t = np.asarray(ray_distance(o, v / np.maximum(length, 1e-12)[:, None]), float)
+        seen = (t >= length * 0.995).reshape(len(eyes), len(pts)).mean(axis=1)
+        # Prefer seeing the subject; then a camera that did not have to move in; then the order.
+        score = seen - 0.15 * (1.0 - dists / distance)
+        best = int(np.argmax(score >= score.max() - 1e-9))
+    eye, dist = eyes[best], float(dists[best])
     far = (dist + radius) * 20.0
     return CameraPose(look_at(eye, target, up), cfg.fov_x, near=max(dist * 1e-3, 1e-4), far=far, source="auto")

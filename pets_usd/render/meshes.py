@@ -49,9 +49,9 @@ def vertex_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """Area-weighted smooth normals [N, 3] of points [N, 3] over triangles [F, 3]."""
     p0, p1, p2 = (points[triangles[:, i]] for i in range(3))
     fn = np.cross(p1 - p0, p2 - p0)
-    n = np.zeros_like(points)
-    for i in range(3):
-        np.add.at(n, triangles[:, i], fn)
+    idx = triangles.reshape(-1)
+    rep = np.repeat(fn, 3, axis=0)
+    n = np.stack([np.bincount(idx, weights=rep[:, k], minlength=len(points)) for k in range(3)], axis=1)
     length = np.linalg.norm(n, axis=1, keepdims=True)
     n = np.where(length > 1e-20, n / np.maximum(length, 1e-30), np.array([0.0, 1.0, 0.0]))
     return n

@@ -95,6 +95,24 @@ def subject_bounds(meshes: list[RenderMesh], times: list[float], stage: Usd.Stag
     return lo, hi, roots
 
 
+def subject_samples(meshes: list[RenderMesh], roots: list[str], times: list[float], count: int = 48) -> np.ndarray:
+    """About ``count`` world points [K, 3] spread over the SkelRoots' meshes and frames (deterministic)."""
+    chosen = [m for m in meshes if any(m.path == r or m.path.startswith(r + "/") for r in roots)]
+    posers = list({id(m.poser): m.poser for m in chosen}.values())
+    if not posers:
+        return np.zeros((0, 3))
+    frames = [times[i] for i in np.unique(np.linspace(0, len(times) - 1, min(len(times), 6)).round().astype(int))]
+    per = max(1, count // (len(frames) * len(posers)))
+    out = []
+    for t in frames:
+        for p in posers:
+            pts = p.points(t)
+            if len(pts):
+                out.append(pts[np.linspace(0, len(pts) - 1, per).round().astype(int)])
+                out.append(pts.mean(0, keepdims=True))
+    return np.concatenate(out) if out else np.zeros((0, 3))
+
+
 def subject_front(stage: Usd.Stage, roots: list[str], time: float, frame: StageFrame) -> np.ndarray:
     """The facing direction (canonical +Z) of the first SkelRoot in world space, or a default."""
     axes = frame.axis_matrix()[:3, :3]
@@ -103,6 +121,12 @@ def subject_front(stage: Usd.Stage, roots: list[str], time: float, frame: StageF
         m = np.array(UsdGeom.Xformable(stage.GetPrimAtPath(roots[0])).ComputeLocalToWorldTransform(Usd.TimeCode(time)))
         front = front @ m[:3, :3]
     return front
+
+
+def _sampler(spp: int) -> dict:
+    """Low-discrepancy samples when ``spp`` is a power of two (exactly ``spp`` of them), else independent ones."""
+    kind = "ldsampler" if spp & (spp - 1) == 0 else "independent"
+    return {"type": kind, "sample_count": spp}
 
 
 class StageScene:
@@ -195,23 +219,24 @@ class StageScene:
             "to_world": mi.ScalarTransform4f(cam.mitsuba_matrix()),
             "film": {"type": "hdrfilm", "width": int(cfg.width), "height": int(cfg.height), "pixel_format": "rgba",
                      "rfilter": {"type": "gaussian"}},
-            "sampler": {"type": "multijitter", "sample_count": int(cfg.spp)},
+            "sampler": _sampler(int(cfg.spp)),
         }
 
     def _auto_camera(self, aspect: float, shapes: dict) -> CameraPose:
         lo, hi, roots = subject_bounds(self.meshes, self.times, self.stage)
         front = subject_front(self.stage, roots, self.times[0], self.frame)
-        free = None
-        if roots and shapes:
-            free = self._free_distance_fn()
-        cam = frame_path(lo, hi, front, self.up, aspect, self.frame.meters_per_unit, self.config.framing, free)
+        ray_distance, points = None, None
+        if roots:
+            ray_distance = self._ray_distance_fn(roots)
+            points = subject_samples(self.meshes, roots, self.times)
+        cam = frame_path(lo, hi, front, self.up, aspect, self.frame.meters_per_unit, self.config.framing,
+                         ray_distance, points)
         cam.source = "auto"
         return cam
 
-    def _free_distance_fn(self):
-        """Distance to the nearest static (non-SkelRoot) surface along a ray, from a throw-away scene."""
+    def _ray_distance_fn(self, roots: list[str]):
+        """``f(origins[N, 3], dirs[N, 3]) -> t[N]`` against the static (non-SkelRoot) meshes, or None."""
         mi = self.mi
-        roots = [str(p.GetPath()) for p in self.stage.Traverse(TRAVERSAL) if p.IsA(UsdSkel.Root)]
         static = {}
         for mesh in self.meshes:
             if any(mesh.path == r or mesh.path.startswith(r + "/") for r in roots):
@@ -222,14 +247,20 @@ class StageScene:
         if not static:
             return None
         probe = mi.load_dict({"type": "scene", **static})
+        vectorised = not mi.variant().startswith("scalar")
 
-        def free(origin, direction) -> float:
-            ray = mi.Ray3f(mi.Point3f(*[float(x) for x in origin]), mi.Vector3f(*[float(x) for x in direction]))
-            si = probe.ray_intersect(ray)
-            t = np.asarray(si.t).reshape(-1)
-            return float(t[0]) if np.isfinite(t[0]) else float("inf")
+        def ray_distance(origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+            origins, dirs = np.asarray(origins, np.float64), np.asarray(dirs, np.float64)
+            if vectorised:
+                o = mi.Point3f(*(mi.Float(origins[:, i].astype(np.float32)) for i in range(3)))
+                d = mi.Vector3f(*(mi.Float(dirs[:, i].astype(np.float32)) for i in range(3)))
+                t = np.asarray(probe.ray_intersect(mi.Ray3f(o, d)).t, dtype=np.float64).reshape(-1)
+            else:
+                t = np.array([float(probe.ray_intersect(mi.Ray3f(mi.Point3f(*o), mi.Vector3f(*d))).t)
+                              for o, d in zip(origins.tolist(), dirs.tolist())])
+            return np.where(np.isfinite(t), t, np.inf)
 
-        return free
+        return ray_distance
 
     # -- per frame -------------------------------------------------------------
     def set_time(self, time: float) -> None:

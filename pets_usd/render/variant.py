@@ -89,5 +89,7 @@ def activate_variant(name: str = "auto"):
 
     if mi.variant() != variant:
         mi.set_variant(variant)
+        # Mitsuba logs to stdout; keep a library quiet unless something fails.
+        mi.set_log_level(mi.LogLevel.Error)
     log.debug("mitsuba variant %s", variant)
     return mi
