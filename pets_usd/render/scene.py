@@ -52,7 +52,22 @@ class SceneConfig:
 
 
 def _float_array(mi, a: np.ndarray):
-    return mi.Float(np.ascontiguousarray(a, dtype=np.float32).reshape(-1))
+    """A flat float32 buffer of the active variant (Dr.Jit dynamic array even in scalar variants)."""
+    flat = np.ascontiguousarray(a, dtype=np.float32).reshape(-1)
+    if mi.variant().startswith("scalar"):
+        import drjit as dr
+
+        return dr.scalar.ArrayXf(flat)
+    return mi.Float(flat)
+
+
+def _uint_array(mi, a: np.ndarray):
+    flat = np.ascontiguousarray(a, dtype=np.uint32).reshape(-1)
+    if mi.variant().startswith("scalar"):
+        import drjit as dr
+
+        return dr.scalar.ArrayXu(flat)
+    return mi.UInt32(flat)
 
 
 def _mitsuba_mesh(mi, mesh: RenderMesh, positions: np.ndarray, normals: np.ndarray | None, bsdf: dict, emitter: dict | None):
@@ -63,7 +78,7 @@ def _mitsuba_mesh(mi, mesh: RenderMesh, positions: np.ndarray, normals: np.ndarr
     m = mi.Mesh(mesh.name, mesh.vertex_count, len(mesh.triangles), props, normals is not None, mesh.uvs is not None)
     params = mi.traverse(m)
     params["vertex_positions"] = _float_array(mi, positions)
-    params["faces"] = mi.UInt32(np.ascontiguousarray(mesh.triangles, dtype=np.uint32).reshape(-1))
+    params["faces"] = _uint_array(mi, mesh.triangles)
     if normals is not None:
         params["vertex_normals"] = _float_array(mi, normals)
     if mesh.uvs is not None:

@@ -22,11 +22,13 @@ def test_object_at_plus_x_of_camera_lands_on_the_right(tmp_path, tiny):
     assert abs(top - bottom) < 0.25 * (top + bottom)
 
 
-@pytest.mark.parametrize("albedo", [0.5, 0.2])
-def test_flat_lit_plane_gives_the_expected_srgb_value(tmp_path, tiny, albedo):
+@pytest.mark.parametrize("albedo,variant", [(0.5, "auto"), (0.2, "auto"), (0.5, "scalar_rgb")])
+def test_flat_lit_plane_gives_the_expected_srgb_value(tmp_path, tiny, albedo, variant):
     """A Lambertian plane of albedo a under a unit white dome reflects radiance a: sRGB(a)."""
     stage = stages.flat_plane_stage(tmp_path / "plane.usda", albedo=albedo)
-    res = render_stage(stage, tmp_path / "out", tiny(spp=16, formats=("png", "exr")))
+    res = render_stage(stage, tmp_path / "out", tiny(spp=16, formats=("png", "exr"), variant=variant))
+    if variant != "auto":
+        assert res.variant == variant
     png = read_image(res.png[0])[..., :3] * 255.0
     expected = 255.0 * (1.055 * albedo ** (1 / 2.4) - 0.055)
     assert abs(png.mean() - expected) < 1.5, (png.mean(), expected)
@@ -104,3 +106,26 @@ def test_refuses_to_overwrite_without_force(tmp_path, tiny):
     assert (tmp_path / "out" / "png" / "cube.0001.png").read_bytes() == before
     render_stage(path, tmp_path / "out", tiny(frames=(1, 1), spp=8, force=True))
     assert (tmp_path / "out" / "png" / "cube.0001.png").read_bytes() != before
+
+
+def test_variant_auto_prefers_llvm_and_falls_back_to_scalar_with_a_warning(monkeypatch):
+    from pets_usd.render import variant as v
+
+    if v.find_libllvm19() is not None:
+        assert v.resolve_variant("auto") == "llvm_ad_rgb"
+    monkeypatch.setattr(v, "find_libllvm19", lambda: None)
+    with pytest.warns(RuntimeWarning, match="libLLVM 19 not found"):
+        assert v.resolve_variant("auto") == "scalar_rgb"
+    with pytest.raises(ValueError, match="unknown Mitsuba variant"):
+        v.resolve_variant("cuda_ad_rgb")
+
+
+def test_scalar_and_llvm_agree_on_a_textured_card(tmp_path, tiny):
+    from pets_usd.render.variant import find_libllvm19
+
+    if find_libllvm19() is None:
+        pytest.skip("libLLVM 19 not installed: llvm_ad_rgb unavailable")
+    path = stages.textured_card_stage(tmp_path / "card.usda")
+    a = read_image(render_stage(path, tmp_path / "s", tiny(spp=16, variant="scalar_rgb")).png[0])
+    b = read_image(render_stage(path, tmp_path / "l", tiny(spp=16, variant="llvm_ad_rgb")).png[0])
+    assert np.abs(a.mean(axis=(0, 1)) - b.mean(axis=(0, 1))).max() < 0.02
