@@ -1,0 +1,115 @@
+"""Rigging unseen cat meshes: the real Lab4D cat and the template turned Z-up."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pets_usd.errors import InputError
+from pets_usd.rigging import RigConfig, rig_mesh
+from pets_usd.species.quad import QUAD_NAMES, QUAD_PARENTS
+
+PARENTS = np.array(QUAD_PARENTS)
+LINKS = PARENTS >= 0
+CHAINS = {7: (4, 5, 6, 7), 11: (8, 9, 10, 11), 20: (17, 18, 19, 20), 24: (21, 22, 23, 24)}
+
+
+def _length_ratios(got: np.ndarray, want: np.ndarray) -> np.ndarray:
+    """got/want per link after the one global scale that best matches them (least squares)."""
+    g, w = got[LINKS], want[LINKS]
+    s = (g @ w) / (g @ g)
+    return g * s / w
+
+
+def _check_rig(path, template, result):
+    import trimesh
+
+    from pets_usd.usd.validate import validate_layer
+
+    skel = template.skeleton
+    mesh = trimesh.Trimesh(template.points, template.faces, process=False)
+    inside = mesh.contains(skel.rest_positions)
+    assert inside.all(), [QUAD_NAMES[i] for i in np.flatnonzero(~inside)]
+    w = template.joint_weights
+    assert np.allclose(w.sum(1), 1, atol=1e-5) and (w.max(1) > 0).all()  # normalised, every vertex influenced
+    dominant = template.dominant_joint()
+    for paw, chain in CHAINS.items():
+        near = np.argsort(np.linalg.norm(template.points - skel.rest_positions[paw], axis=1))[:40]
+        share = np.isin(dominant[near], chain).mean()
+        assert share > 0.9, (QUAD_NAMES[paw], share)
+    assert validate_layer(path) == []
+
+
+def test_rig_real_lab4d_cat(shared_data, tmp_path):
+    import trimesh
+
+    src = shared_data / "lab4d-cat" / "cat-pikachu-mesh.obj"
+    # Lab4D's object space is OpenCV-style: y down, head -z
+    out, result = rig_mesh(src, tmp_path / "cat.usda", RigConfig(up="-y"))
+    tpl = result.template
+    assert result.legs_found
+    assert tpl.skeleton.body_length == pytest.approx(0.45)
+    _check_rig(out, tpl, result)
+    # the skeleton Lab4D learned for this cat (frame 0, posed, same bone lengths)
+    bones = trimesh.load(str(shared_data / "lab4d-cat" / "cat-pikachu-0-bone.obj"), process=False, maintain_order=True)
+    joints = np.asarray(bones.vertices)[:450].reshape(25, 18, 3).mean(1)
+    learned = np.linalg.norm(joints - joints[np.maximum(PARENTS, 0)], axis=1)
+    ratio = _length_ratios(tpl.skeleton.bone_lengths(), learned)
+    within = np.abs(ratio - 1) <= 0.25
+    # measured: 19 of 21 links within 25% (tail4 ~0.69: Lab4D's tail spacing is uneven;
+    # one hind ankle ~1.65: the mesh's hind legs are asymmetric)
+    assert within.sum() >= 19, dict(zip(np.array(QUAD_NAMES)[LINKS], ratio.round(2)))
+    assert np.abs(ratio - 1).max() < 0.7
+
+
+def test_rig_template_turned_z_up(tmp_path):
+    import trimesh
+
+    from pets_usd.species.template import default_cat
+
+    cat = default_cat()
+    y_to_z = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
+    src = tmp_path / "cat_zup.obj"
+    trimesh.Trimesh(cat.points @ y_to_z.T * 100, cat.faces, process=False).export(src)  # Z-up centimetres
+    out, result = rig_mesh(src, tmp_path / "cat.usda", RigConfig(up="z", units="cm"))
+    tpl = result.template
+    shift = (tpl.points - cat.points).mean(0)  # back in the canonical frame, metres (re-centred only)
+    assert np.allclose(tpl.points - shift, cat.points, atol=2e-3) and abs(shift[1]) < 1e-6
+    _check_rig(out, tpl, result)
+    ratio = _length_ratios(tpl.skeleton.bone_lengths(), cat.skeleton.bone_lengths())
+    assert np.abs(ratio - 1).max() <= 0.25, dict(zip(np.array(QUAD_NAMES)[LINKS], ratio.round(2)))
+    # symmetric
+    mirror = np.array([-1.0, 1, 1])
+    for a, b in tpl.skeleton.symmetry:
+        assert np.allclose(tpl.skeleton.rest_positions[a], tpl.skeleton.rest_positions[b] * mirror, atol=1e-9)
+
+
+def test_forward_flag_and_auto_agree(tmp_path):
+    import trimesh
+
+    from pets_usd.species.template import default_cat
+
+    cat = default_cat()
+    turn = np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])  # the cat now faces +X
+    src = tmp_path / "cat_x.obj"
+    trimesh.Trimesh(cat.points @ turn.T, cat.faces, process=False).export(src)
+    _, auto = rig_mesh(src, tmp_path / "a.usda", RigConfig(units="m"))
+    _, flag = rig_mesh(src, tmp_path / "b.usda", RigConfig(units="m", forward="+x"))
+    # the same rig up to a voxel or two (auto takes the principal axis, a hair off +X)
+    assert np.abs(auto.template.skeleton.rest_positions - flag.template.skeleton.rest_positions).max() < 0.015
+    assert auto.template.skeleton.rest_positions[3, 2] > 0  # head towards +Z
+
+
+def test_rig_bad_input(tmp_path, capsys):
+    import trimesh
+
+    from pets_usd.cli import main
+
+    with pytest.raises(InputError, match="no such file"):
+        rig_mesh(tmp_path / "none.obj", tmp_path / "o.usda")
+    flat = tmp_path / "flat.obj"
+    trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], process=False).export(flat)
+    assert main(["rig", str(flat), "-o", str(tmp_path / "o.usda")]) == 2
+    err = capsys.readouterr().err
+    assert str(flat) in err and "Traceback" not in err
+    assert not (tmp_path / "o.usda").exists()
