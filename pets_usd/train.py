@@ -79,8 +79,10 @@ class TrainConfig:
         return cfg
 
 
-def read_config_file(path: str | os.PathLike) -> tuple[ModelConfig, TrainConfig]:
-    """Read ``{"model": {...}, "train": {...}}`` (either part optional) from a JSON file."""
+def read_config_file(path: str | os.PathLike, sections: tuple[str, ...] | None = None) -> tuple[ModelConfig, TrainConfig]:
+    """Read ``{"model": {...}, "train": {...}}`` (either part optional) from a JSON file.
+
+    ``sections`` names the only keys read (others are ignored: a run's state.json)."""
     p = Path(path)
     try:
         doc = json.loads(p.read_text())
@@ -88,6 +90,8 @@ def read_config_file(path: str | os.PathLike) -> tuple[ModelConfig, TrainConfig]
         raise InputError(p, "config file not found") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(p, f"not valid JSON ({exc})") from None
+    if isinstance(doc, dict) and sections:
+        doc = {k: v for k, v in doc.items() if k in sections}
     if not isinstance(doc, dict) or set(doc) - {"model", "train"}:
         raise InputError(p, "expected a JSON object with only 'model' and 'train' sections")
     try:

@@ -108,3 +108,79 @@ def test_ddp_two_processes_equal_single_process(tmp_path):
     train(tmp_path / "init", [synthetic_clip(i) for i in range(8)], None, tiny_config(), TrainConfig(steps=0, batch_size=4, seed=3))
     init = _weights(tmp_path / "init")
     assert any(not torch.allclose(a[k], init[k]) for k in a)  # it really trained
+
+
+TINY_JSON = {
+    "model": {"num_steps": 16, "pointnet_widths": [16, 32], "code_dim": 16, "channels": 16, "hidden": 32, "time_dim": 16,
+              "latent_trajectory": 8, "latent_articulation": 8, "num_bg_points": 256, "num_limb_points": 64},
+    "train": {"steps": 4, "batch_size": 4, "val_every": 2, "checkpoint_every": 2, "augment_draws": 2},
+}
+
+
+@pytest.fixture(scope="module")
+def tiny_corpus(tmp_path_factory):
+    """A real two-room corpus written by the project's own `pets-usd synth`."""
+    out = tmp_path_factory.mktemp("corpus") / "c"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, "-m", "pets_usd.cli", "synth", "-o", str(out), "--scenes", "2", "--clips-per-scene", "1",
+                    "--min-seconds", "3", "--max-seconds", "3", "--no-progress"], check=True, env=env, timeout=300, capture_output=True)
+    return out
+
+
+def _cli(*args, env=None, timeout=300):
+    env = {**os.environ, "OMP_NUM_THREADS": "1", **(env or {})}
+    return subprocess.run([sys.executable, "-m", "pets_usd.cli", *args], capture_output=True, text=True, env=env, timeout=timeout)
+
+
+def test_cli_train_resume_eval_on_real_corpus(tiny_corpus, tmp_path):
+    cfg = tmp_path / "tiny.json"
+    cfg.write_text(json.dumps(TINY_JSON))
+    run = tmp_path / "run"
+    p = _cli("train", "--data", str(tiny_corpus), "-o", str(run), "--config", str(cfg), "--quiet", "--steps", "2")
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert json.loads((run / "state.json").read_text())["step"] == 2
+    p = _cli("train", "--data", str(tiny_corpus), "-o", str(run), "--resume", "--steps", "4", "--quiet")
+    assert p.returncode == 0, p.stderr[-2000:]
+    state = json.loads((run / "state.json").read_text())
+    assert state["step"] == 4 and [h["step"] for h in state["history"]] == [2, 4] and "val" in state["history"][-1]
+    # same command from scratch gives the same weights as 2 + resume 2
+    p = _cli("train", "--data", str(tiny_corpus), "-o", str(tmp_path / "run2"), "--config", str(cfg), "--quiet")
+    assert p.returncode == 0, p.stderr[-2000:]
+    a, b = _weights(run), _weights(tmp_path / "run2")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    # an existing run is not overwritten
+    p = _cli("train", "--data", str(tiny_corpus), "-o", str(run), "--config", str(cfg), "--quiet")
+    assert p.returncode == 2 and "already exists" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    rep = tmp_path / "rep"
+    p = _cli("eval", "--checkpoint", str(run), "--data", str(tiny_corpus), "--split", "all", "--samples", "3", "-o", str(rep), "--quiet")
+    assert p.returncode == 0, p.stderr[-2000:]
+    doc = json.loads((rep / "metrics.json").read_text())
+    assert doc["info"]["clips"] >= 2 and doc["metrics"]["floating_cm"] > 0
+    assert (rep / "metrics.md").is_file() and (rep / "paths.png").is_file()
+
+
+def test_cli_bad_inputs_one_line(tmp_path):
+    p = _cli("train", "--data", str(tmp_path / "nope"), "-o", str(tmp_path / "r"))
+    assert p.returncode == 2 and "corpus folder not found" in p.stderr and "Traceback" not in p.stderr
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"model": {"wings": 2}}')
+    p = _cli("train", "--data", str(tmp_path), "-o", str(tmp_path / "r"), "--config", str(bad))
+    assert p.returncode == 2 and "wings" in p.stderr and str(bad) in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    p = _cli("train", "--data", str(tmp_path), "-o", str(tmp_path / "r"), "--resume")
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+
+
+@pytest.mark.slow
+def test_cli_torchrun_ddp_on_real_corpus(tiny_corpus, tmp_path):
+    cfg = tmp_path / "tiny.json"
+    cfg.write_text(json.dumps(TINY_JSON))
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PETS_USD_DEVICE": "cpu"}
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29541", "-m", "pets_usd.cli",
+           "train", "--data", str(tiny_corpus), "-o", str(tmp_path / "ddp"), "--config", str(cfg), "--quiet"]
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    p = _cli("train", "--data", str(tiny_corpus), "-o", str(tmp_path / "one"), "--config", str(cfg), "--quiet")
+    assert p.returncode == 0, p.stderr[-2000:]
+    a, b = _weights(tmp_path / "ddp"), _weights(tmp_path / "one")
+    for k in a:
+        assert torch.allclose(a[k], b[k], atol=1e-5, rtol=1e-4), k

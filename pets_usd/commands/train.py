@@ -40,7 +40,13 @@ def run(args) -> int:
     from pets_usd.model.config import ModelConfig
     from pets_usd.train import TrainConfig, open_clip_dataset, read_config_file, train
 
-    model_cfg, train_cfg = (ModelConfig(), TrainConfig()) if not args.config else read_config_file(args.config)
+    if args.resume:  # the run's own configs; only --steps/--threads may change
+        state = Path(args.output) / "state.json"
+        if not state.is_file():
+            raise InputError(args.output, "nothing to resume (no state.json)")
+        model_cfg, train_cfg = read_config_file(state, sections=("model", "train"))
+    else:
+        model_cfg, train_cfg = (ModelConfig(), TrainConfig()) if not args.config else read_config_file(args.config)
     over = {k: v for k, v in (("steps", args.steps), ("seed", args.seed), ("batch_size", args.batch_size), ("num_threads", args.threads)) if v is not None}
     train_cfg = dataclasses.replace(train_cfg, **over)
     if args.no_floating_loss:
@@ -57,7 +63,7 @@ def run(args) -> int:
         train_set,
         val_set,
         model_cfg,
-        train_cfg if (not args.resume or over) else None,
+        train_cfg,
         resume=args.resume,
         force=args.force,
         progress=not args.quiet,
