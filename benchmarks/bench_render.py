@@ -68,36 +68,66 @@ def build_shot(folder: Path, num_frames: int, seed: int = 7) -> tuple[Path, str]
 def _mitsuba(shot: Path, out: Path, variant: str, res, spp: int, frames: int) -> dict:
     """Render in a child process (one Mitsuba variant per process, a cold JIT each) and time it."""
     code = (
-        "import json,sys,time;from pets_usd.render import RenderSettings,render_stage;"
-        f"t=time.perf_counter();r=render_stage({str(shot)!r},{str(out)!r},RenderSettings(width={res[0]},height={res[1]},"
+        "import json,sys,time,statistics;from pets_usd.render import RenderSettings,render_stage;"
+        f"t=time.perf_counter();c=time.process_time();r=render_stage({str(shot)!r},{str(out)!r},RenderSettings(width={res[0]},height={res[1]},"
         f"spp={spp},variant={variant!r},frames=(0,{frames - 1}),auto_camera=True,formats=('png',),force=True));"
-        "print(json.dumps({'spf':r.seconds_per_frame,'total':time.perf_counter()-t,'variant':r.variant}))"
+        "fs=r.frame_seconds;print(json.dumps({'spf':statistics.median(fs[1:] or fs),'first':fs[0],"
+        "'total':time.perf_counter()-t,'cpu':time.process_time()-c,'variant':r.variant}))"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _auto_camera_and_rig(shot: Path, res, frames: int):
+    """The renderer's automatic camera and default light rig for the shot (to give Blender the same view)."""
+    from pxr import Usd
+
+    from pets_usd.render.scene import SceneConfig, StageScene
+    from pets_usd.render.variant import activate_variant
+
+    mi = activate_variant("auto")
+    scene = StageScene(Usd.Stage.Open(str(shot)), SceneConfig(res[0], res[1], 4, auto_camera=True), list(range(frames)), mi)
+    from pets_usd.render.lights import default_rig
+
+    return scene.camera, default_rig(scene.camera.forward, scene.up)
+
+
 def _blender(shot: Path, out: Path, res, spp: int, frames: int) -> dict | str:
     try:
-        import bpy  # noqa: F401
+        import bpy
     except ImportError:
         return "skipped: the optional bpy package (Blender as a Python module, pip install bpy==5.0.1) is not installed"
-    import bpy
+    import mathutils
 
+    camera, rig = _auto_camera_and_rig(shot, res, frames)
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.ops.wm.usd_import(filepath=str(shot))
     scene = bpy.context.scene
     scene.render.engine = "CYCLES"
     scene.cycles.device = "CPU"
     scene.cycles.samples = spp
+    scene.cycles.max_bounces = 3  # Mitsuba's path max_depth 4 = 3 bounces
     scene.render.resolution_x, scene.render.resolution_y = res
     scene.render.resolution_percentage = 100
-    if scene.camera is None:
-        cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
-        scene.collection.objects.link(cam)
-        scene.camera = cam
-        bpy.ops.object.select_all(action="SELECT")
-        bpy.ops.view3d.camera_to_view_selected() if bpy.context.area else None
+    # Blender is Z-up and turns Y-up stages by +90 degrees about X on import; USD and Blender
+    # cameras both look down their -Z with +Y up.
+    y_to_z = mathutils.Matrix.Rotation(np.pi / 2, 4, "X")
+    cam = bpy.data.objects.new("AutoCam", bpy.data.cameras.new("AutoCam"))
+    cam.data.sensor_fit = "HORIZONTAL"
+    cam.data.angle = np.radians(camera.fov_x)
+    cam.matrix_world = y_to_z @ mathutils.Matrix(camera.to_world.tolist())
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    key = rig["key"]
+    sun = bpy.data.objects.new("Key", bpy.data.lights.new("Key", type="SUN"))
+    sun.data.energy = float(np.mean(key["irradiance"]["value"]))
+    d = mathutils.Vector(key["direction"])
+    sun.rotation_euler = (y_to_z.to_3x3() @ d).to_track_quat("-Z", "Y").to_euler()
+    scene.collection.objects.link(sun)
+    world = bpy.data.worlds.new("Fill")
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs[0].default_value = list(rig["fill"]["radiance"]["value"]) + [1.0]
+    scene.world = world
     times = []
     for f in range(frames):
         scene.frame_set(f)
@@ -105,7 +135,7 @@ def _blender(shot: Path, out: Path, res, spp: int, frames: int) -> dict | str:
         t = time.perf_counter()
         bpy.ops.render.render(write_still=True)
         times.append(time.perf_counter() - t)
-    return {"spf": float(np.mean(times[1:] if len(times) > 1 else times))}
+    return {"spf": float(np.median(times[1:] if len(times) > 1 else times))}
 
 
 def main(argv=None) -> int:
@@ -128,7 +158,8 @@ def main(argv=None) -> int:
         print("llvm_ad_rgb: skipped: libLLVM 19 not installed (apt-get install libllvm19)")
     results["scalar_rgb"] = _mitsuba(shot, folder / "scalar", "scalar_rgb", res, args.spp, args.frames)
     for name, r in results.items():
-        print(f"mitsuba {name:12s} {r['spf']:.3f} s/frame  (process total incl. scene build + JIT: {r['total']:.1f} s)")
+        print(f"mitsuba {name:12s} {r['spf']:.3f} s/frame (median after the first; first frame incl. JIT "
+              f"{r['first']:.2f} s; process {r['total']:.1f} s wall, {r['cpu']:.1f} s CPU)")
     if "llvm_ad_rgb" in results:
         ratio = results["scalar_rgb"]["spf"] / results["llvm_ad_rgb"]["spf"]
         print(f"ratio scalar_rgb / llvm_ad_rgb = {ratio:.2f}x (llvm faster when > 1)")

@@ -114,6 +114,7 @@ class RenderResult:
         camera: the USD camera path used, or ``"auto"``.
         variant: the Mitsuba variant that rendered.
         seconds_per_frame: mean wall time of a frame (render + update, no file writing).
+        frame_seconds: that time for every frame (the first includes Mitsuba's JIT compilation).
     """
 
     times: list[float]
@@ -125,6 +126,7 @@ class RenderResult:
     camera: str = "auto"
     variant: str = ""
     seconds_per_frame: float = 0.0
+    frame_seconds: list[float] = field(default_factory=list)
 
     @property
     def frames(self) -> list[Path]:
@@ -314,7 +316,8 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
             start = _time.perf_counter()
             scene.set_time(t)
             linear = scene.render(seed=settings.seed + i)
-            spent += _time.perf_counter() - start
+            result.frame_seconds.append(_time.perf_counter() - start)
+            spent += result.frame_seconds[-1]
             if "exr" in plan:
                 meta = {
                     "pets_usd:stage": source,

@@ -262,3 +262,44 @@ def variant_stage(path: Path) -> Path:
     cam.CreateVerticalApertureAttr(27.0)
     save_stage(stage, path)
     return path
+
+
+def strip_in_closed_room_stage(path: Path) -> Path:
+    """The skinned strip inside a closed 4 x 3 x 4 box room (floor, walls, ceiling) lit by a bulb."""
+    skinned_strip_stage(path)
+    stage = Usd.Stage.Open(str(path))
+    h, s = 3.0, 2.0
+    walls = {
+        "Ceiling": [(-s, h, -s), (s, h, -s), (s, h, s), (-s, h, s)],
+        "North": [(-s, 0, -s), (s, 0, -s), (s, h, -s), (-s, h, -s)],
+        "South": [(-s, 0, s), (-s, h, s), (s, h, s), (s, 0, s)],
+        "East": [(s, 0, -s), (s, 0, s), (s, h, s), (s, h, -s)],
+        "West": [(-s, 0, -s), (-s, h, -s), (-s, h, s), (-s, 0, s)],
+    }
+    for name, corners in walls.items():
+        quad_mesh(stage, f"/World/Room/{name}", corners, color=(0.8, 0.8, 0.75))
+    bulb = UsdLux.SphereLight.Define(stage, "/World/Room/Bulb")
+    bulb.CreateRadiusAttr(0.2)
+    bulb.CreateIntensityAttr(30.0)
+    bulb.AddTranslateOp().Set(Gf.Vec3d(0, 2.5, 0))
+    stage.GetRootLayer().Save()
+    return path
+
+
+def moving_camera_stage(path: Path) -> Path:
+    """The flat plane with a checker of two displayColors and a camera that pans along X over frames 0..1."""
+    stage = _new(path, start=0, end=1)
+    quad_mesh(stage, "/World/A", [(-2, 0, 1), (0, 0, 1), (0, 0, -1), (-2, 0, -1)], color=(0.9, 0.1, 0.1))
+    quad_mesh(stage, "/World/B", [(0, 0, 1), (2, 0, 1), (2, 0, -1), (0, 0, -1)], color=(0.1, 0.1, 0.9))
+    UsdLux.DomeLight.Define(stage, "/World/Dome")
+    cam = UsdGeom.Camera.Define(stage, "/World/Cam")
+    cam.CreateFocalLengthAttr(35.0)
+    cam.CreateHorizontalApertureAttr(36.0)
+    cam.CreateVerticalApertureAttr(27.0)
+    xf = UsdGeom.Xformable(cam.GetPrim())
+    op = xf.AddTranslateOp()
+    op.Set(Gf.Vec3d(-1, 2, 0), 0)
+    op.Set(Gf.Vec3d(1, 2, 0), 1)
+    xf.AddRotateXOp().Set(-90.0)  # look straight down
+    save_stage(stage, path)
+    return path
