@@ -82,6 +82,7 @@ def evaluate(
     max_clips: int | None = None,
     progress: bool = False,
     skeleton=None,
+    limb_points: int = 64,
 ) -> EvalResult:
     """Evaluate ``model`` on a dataset of unbatched clips (pets_usd.data batch contract).
 
@@ -92,6 +93,9 @@ def evaluate(
         seed: seed of the sample draws (clip i uses seed * 100003 + i).
         max_clips: evaluate at most this many clips.
         skeleton: the skeleton that A drives (default: the quad cat).
+        limb_points: the floating error uses this many of P_limb's points (evenly strided; the
+            Chamfer of 256 points x 2048 background points x 65 frames x N samples dominates the
+            evaluation time on a CPU).
 
     Returns:
         EvalResult; every metric is a mean over clips.
@@ -112,6 +116,7 @@ def evaluate(
         c = {k: torch.as_tensor(v) for k, v in clips[i].items()}
         jump = c.get("jump", torch.zeros(c["g"].shape[0], dtype=torch.bool)).bool()
         mask = ~jump
+        limb = c["p_limb"][:: max(1, c["p_limb"].shape[0] // limb_points)][:limb_points]
         batch = {k: v[None] for k, v in c.items()}
         g_rec, _ = model.reconstruct(batch)
         gen = torch.Generator().manual_seed(seed * 100_003 + i)
@@ -120,7 +125,7 @@ def evaluate(
         row = {
             "recon_l1_cm": 100 * metrics.recon_l1(g_rec[0], c["g"]),
             "diversity_l1_cm": 100 * metrics.diversity_l1(g_s, c["g"]),
-            "floating_cm": 100 * metrics.floating_error(g_s, c["p_limb"], c["p_bg"], mask),
+            "floating_cm": 100 * metrics.floating_error(g_s, limb, c["p_bg"], mask),
         }
         phys = _physical(g_s, a_s, skeleton, c["p_bg"], mask, fps)
         joints = phys.pop("_joints")
@@ -133,7 +138,7 @@ def evaluate(
         row["min_ade_path_cm"] = 100 * metrics.min_ade(path, c["g"][:, None, :3, 3])
         row["min_ade_joints_cm"] = 100 * metrics.min_ade(joints, gt_joints)
         per_clip.append(row)
-        ref = {"floating_cm": 100 * metrics.floating_error(c["g"][None], c["p_limb"], c["p_bg"], mask), **gt_phys}
+        ref = {"floating_cm": 100 * metrics.floating_error(c["g"][None], limb, c["p_bg"], mask), **gt_phys}
         refs.append(ref)
         if len(examples) < 4:
             examples.append({"gt": c["g"][:, :3, 3].tolist(), "rec": g_rec[0, :, :3, 3].tolist(), "samples": g_s[:, :, :3, 3].tolist()})
@@ -142,7 +147,7 @@ def evaluate(
         metrics={k: mean(per_clip, k) for k in METRICS},
         reference={k: mean(refs, k) for k in REFERENCE_METRICS},
         per_clip=per_clip,
-        info={"clips": n, "num_samples": num_samples, "seed": seed, "fps": fps},
+        info={"clips": n, "num_samples": num_samples, "seed": seed, "fps": fps, "floating_limb_points": limb_points},
         examples=examples,
     )
 

@@ -56,8 +56,7 @@ def floating_error(g: Tensor, p_limb: Tensor, p_bg: Tensor, mask: Tensor | None 
     Args:
         g: [N, F, 4, 4] root poses; p_limb: [N_limb, 3]; p_bg: [N_bg, 3]; mask: [F].
     """
-    n = g.shape[0]
-    c = limb_chamfer(g, p_limb.expand(n, -1, -1), p_bg.expand(n, -1, -1))  # [N, F]
+    c = torch.cat([limb_chamfer(gi[None], p_limb[None], p_bg[None]) for gi in g])  # [N, F], one sample at a time (memory)
     return _masked_mean(c, mask)
 
 

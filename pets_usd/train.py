@@ -61,7 +61,7 @@ class TrainConfig:
     val_fraction: float = 0.1  # held out when the dataset has no split of its own
     max_val_clips: int = 64
     grad_clip: float = 1.0
-    augment_draws: int = 3  # passes over an augmenting dataset held in memory; epoch e uses pass e % draws
+    augment_draws: int = 2  # passes over an augmenting dataset held in memory; epoch e uses pass e % draws
     num_threads: int = 0  # torch.set_num_threads (0 = leave as is)
 
     def to_dict(self) -> dict[str, Any]:

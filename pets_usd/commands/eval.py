@@ -17,6 +17,8 @@ def add_parser(sub, name, help_text):
                    "held-out scenes (default; the split `pets-usd train` validates on), 'train', or 'all'")
     p.add_argument("--samples", type=int, default=10, metavar="N", help="samples per clip for Diversity, APD, minADE (default 10)")
     p.add_argument("--max-clips", type=int, metavar="N", help="evaluate at most N clips")
+    p.add_argument("--limb-points", type=int, default=64, metavar="N", help="limb points used by the floating error "
+                   "(evenly strided subset of P_limb; default 64, for CPU time)")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the sample draws (default 0)")
     p.add_argument("-o", "--output", required=True, metavar="REPORT_DIR", help="folder for metrics.json, metrics.md, PNGs")
     p.add_argument("--force", action="store_true", help="overwrite an existing report")
@@ -40,7 +42,8 @@ def run(args) -> int:
     clips, _ = open_clip_dataset(args.data, model.cfg, args.split, progress=not args.quiet)
     if len(clips) == 0:
         raise InputError(args.data, f"no clips in split {args.split!r}")
-    res = evaluate(model, clips, num_samples=args.samples, seed=args.seed, max_clips=args.max_clips, progress=not args.quiet)
+    res = evaluate(model, clips, num_samples=args.samples, seed=args.seed, max_clips=args.max_clips, progress=not args.quiet,
+                   limb_points=args.limb_points)
     res.info["checkpoint"] = str(args.checkpoint)
     res.info["data"] = str(args.data)
     write_report(res, args.output, title=f"Evaluation of {args.checkpoint}", force=args.force)
