@@ -248,23 +248,22 @@ class ClipBuilder:
         length = arc[-1]
         if length < 1e-3:
             return
-        vmax = min(speed, np.sqrt(2 * length * accel / np.pi))
-        t_ramp = vmax * np.pi / (2 * accel)
-        d_ramp = vmax * t_ramp / 2
-        t_cruise = max(0.0, (length - 2 * d_ramp) / vmax)
-        total = 2 * t_ramp + t_cruise
-        n = max(3, int(np.ceil(total * self.fps)) + 1)
-        t = np.linspace(0, total, n)
-        s = np.where(
-            t < t_ramp,
-            vmax * (t / 2 - t_ramp / (2 * np.pi) * np.sin(np.pi * t / t_ramp)),
-            np.where(
-                t < t_ramp + t_cruise,
-                d_ramp + vmax * (t - t_ramp),
-                length - vmax * ((total - t) / 2 - t_ramp / (2 * np.pi) * np.sin(np.pi * (total - t) / t_ramp)),
-            ),
-        )
-        s = np.clip(s, 0, length)
+        # speed along the path: ramps of constant acceleration, slower where the path bends
+        # (lateral acceleration at most `accel`), smoothed, then integrated into time
+        ds = 0.01
+        grid = np.linspace(0, length, max(3, int(np.ceil(length / ds)) + 1))
+        px, pz = np.interp(grid, arc, path[:, 0]), np.interp(grid, arc, path[:, 1])
+        heading = np.unwrap(np.arctan2(np.gradient(px), np.gradient(pz)))
+        kappa = np.abs(np.gradient(heading, grid))
+        kappa = np.convolve(kappa, np.ones(5) / 5, mode="same")
+        ramps = np.minimum(np.sqrt(accel * grid), np.sqrt(accel * (length - grid))) + 0.02
+        v = np.minimum.reduce([np.full_like(grid, speed), ramps, np.sqrt(accel / np.maximum(kappa, 1e-6))])
+        k = max(1, int(0.15 / ds))
+        v = np.convolve(np.pad(v, k, mode="edge"), np.ones(2 * k + 1) / (2 * k + 1), mode="valid")
+        v = np.maximum(np.minimum(v, ramps), 0.02)
+        tt = np.r_[0.0, np.cumsum(np.diff(grid) / (0.5 * (v[1:] + v[:-1])))]
+        n = max(3, int(np.ceil(tt[-1] * self.fps)) + 1)
+        s = np.interp(np.linspace(0, tt[-1], n), tt, grid)
         xz = np.stack([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])], -1)
         # heading: tangent of the path a little ahead, unwrapped and smoothed
         ahead = np.clip(s + 0.08, 0, length)
@@ -286,7 +285,7 @@ class ClipBuilder:
         feet, contact, phase = step_feet(xz, yaw, h, self.rig.home, st.feet, gait)
         ramp = np.minimum(_smooth(np.arange(n) / (0.25 * self.fps)), _smooth((n - 1 - np.arange(n)) / (0.25 * self.fps)))
         dy = -STAND_CROUCH - (gait.crouch - STAND_CROUCH) * ramp
-        bob = 0.002 if gait.name == "turn" else 0.005
+        bob = 0.002 if gait.name == "turn" else 0.003
         dy = dy + bob * ramp * np.cos(4 * np.pi * phase)  # body bob, twice per cycle
         head_pitch = 0.05 * ramp * np.sin(4 * np.pi * phase)
         spine = self._spine(n, label, head_pitch=head_pitch, tail_up=0.7, bend=bend)
@@ -354,49 +353,14 @@ class ClipBuilder:
         d = x1 - x0
         dist = float(np.linalg.norm(d))
         fwd = d / max(dist, 1e-9)
-        crouch = 0.07
-        extend = 0.04  # the root rises this much above the stance at launch / touch-down (legs stretched)
-        apex = max(h0, h1) + 0.12 + 0.1 * dist
-        y_launch, y_touch = h0 + extend, h1 + extend
-        t_up = np.sqrt(2 * (apex - y_launch) / G)
-        t_down = np.sqrt(2 * (apex - y_touch) / G)
-        t_fl = t_up + t_down
-        vy0 = G * t_up
-        vy1 = -G * t_down
-        # push: constant acceleration from the crouch (rest) to launch speed over the push height
-        push_h = crouch + extend
-        t_push = 2 * push_h / vy0
-        t_abs = 2 * (crouch + extend) / abs(vy1)
-        horiz = dist
-        vh = horiz / (t_fl + t_push / 2 + t_abs / 2)
+        arc = jump_arc(h0, h1, dist, self.fps)
+        crouch, t, s, y = JUMP_CROUCH, arc["t"], arc["s"], arc["y"]
+        t_push, t_fl, vh = arc["t_push"], arc["t_flight"], arc["vh"]
         n_c, n_r = self._frames(0.35), self._frames(0.35)
-        t = np.arange(0, t_push + t_fl + t_abs, 1.0 / self.fps)
-        # phases
-        a_push_y, a_push_h = vy0 / t_push, vh / t_push
-        a_abs_y, a_abs_h = -vy1 / t_abs, vh / t_abs
-        y = np.empty_like(t)
-        s = np.empty_like(t)
-        p = t < t_push
-        y[p] = h0 - crouch + 0.5 * a_push_y * t[p] ** 2
-        s[p] = 0.5 * a_push_h * t[p] ** 2
-        s_launch = 0.5 * a_push_h * t_push**2
-        f = (t >= t_push) & (t < t_push + t_fl)
-        tf = t[f] - t_push
-        y[f] = y_launch + vy0 * tf - 0.5 * G * tf**2
-        s[f] = s_launch + vh * tf
-        s_touch = s_launch + vh * t_fl
-        a = t >= t_push + t_fl
-        ta = t[a] - t_push - t_fl
-        y[a] = y_touch + vy1 * ta + 0.5 * a_abs_y * ta**2
-        s[a] = s_touch + vh * ta - 0.5 * a_abs_h * ta**2
-        # append the final rest frame exactly at the absorb end
-        t = np.r_[t, t_push + t_fl + t_abs]
-        y = np.r_[y, h1 - crouch]
-        s = np.r_[s, s_touch + vh * t_abs / 2]
         n_air = len(t)
         flight = (t >= t_push) & (t < t_push + t_fl)
         vy = np.gradient(y, t)
-        pitch_air = np.clip(0.6 * np.arctan2(vy, max(vh, 0.3)), -0.5, 0.6) * flight
+        pitch_air = np.clip(0.4 * np.arctan2(vy, max(vh, 0.3)), -0.4, 0.45) * flight
         # crouch phase (paws planted), air phase, recovery phase
         i = np.arange(n_c)
         wc = _smooth(i / (n_c - 1))
@@ -444,6 +408,7 @@ class ClipBuilder:
         contact[n_c: n_c + n_air] = grounded[:, None]
         support_labels = [label] * n
         spine = self._spine(n, label, tail_up=0.3)
+        spine[:, self.rig.joint["tail1"], 0] += pitch  # keep the tail level while the body pitches
         keys = Keys(xz, yaw_all, height, dy, pitch, np.full(n, 0.0), spine, feet, paw_rot, contact, support,
                     support_labels)
         self._append(keys)
@@ -461,6 +426,59 @@ class ClipBuilder:
         root = body_roots(k)
         so3 = solve_legs(self.rig.skeleton, self.rig.legs, root, k.spine, k.feet, k.paw_rot)
         return Motion(self.fps, root, so3, list(k.labels))
+
+
+JUMP_CROUCH = 0.07  # metres the body sinks before take-off and after landing
+JUMP_EXTEND = 0.04  # metres the root rises above the stance at launch / touch-down (legs stretched)
+
+
+def jump_apex(h0: float, h1: float, dist: float) -> float:
+    """Root height at the top of a jump from height ``h0`` to ``h1`` over ``dist`` metres."""
+    return max(h0, h1) + 0.2 + 0.1 * dist
+
+
+def jump_arc(h0: float, h1: float, dist: float, fps: float) -> dict:
+    """Root path of a jump, sampled at ``fps`` from the end of the crouch to the end of the absorb.
+
+    The push accelerates the body uniformly from the crouch to the launch speed, the flight
+    is ballistic (g = 9.81) up to :func:`jump_apex`, the absorb decelerates uniformly back
+    into the crouch on the landing surface. The root travels exactly ``dist`` horizontally.
+
+    Returns:
+        dict: ``t`` [K] seconds, ``s`` [K] horizontal distance travelled, ``y`` [K] root height,
+        ``t_push``, ``t_flight``, ``t_absorb`` (seconds) and ``vh`` (horizontal speed, m/s).
+    """
+    crouch, extend = JUMP_CROUCH, JUMP_EXTEND
+    apex = jump_apex(h0, h1, dist)
+    y_launch, y_touch = h0 + extend, h1 + extend
+    t_up = np.sqrt(2 * (apex - y_launch) / G)
+    t_down = np.sqrt(2 * (apex - y_touch) / G)
+    t_fl = t_up + t_down
+    vy0, vy1 = G * t_up, -G * t_down
+    t_push = 2 * (crouch + extend) / vy0
+    t_abs = 2 * (crouch + extend) / abs(vy1)
+    vh = dist / (t_fl + t_push / 2 + t_abs / 2)
+    t = np.arange(0, t_push + t_fl + t_abs, 1.0 / fps)
+    a_push_y, a_push_h = vy0 / t_push, vh / t_push
+    a_abs_y, a_abs_h = -vy1 / t_abs, vh / t_abs
+    y, s = np.empty_like(t), np.empty_like(t)
+    p = t < t_push
+    y[p] = h0 - crouch + 0.5 * a_push_y * t[p] ** 2
+    s[p] = 0.5 * a_push_h * t[p] ** 2
+    s_launch = 0.5 * a_push_h * t_push**2
+    f = (t >= t_push) & (t < t_push + t_fl)
+    tf = t[f] - t_push
+    y[f] = y_launch + vy0 * tf - 0.5 * G * tf**2
+    s[f] = s_launch + vh * tf
+    s_touch = s_launch + vh * t_fl
+    a = t >= t_push + t_fl
+    ta = t[a] - t_push - t_fl
+    y[a] = y_touch + vy1 * ta + 0.5 * a_abs_y * ta**2
+    s[a] = s_touch + vh * ta - 0.5 * a_abs_h * ta**2
+    t = np.r_[t, t_push + t_fl + t_abs]
+    y = np.r_[y, h1 - crouch]
+    s = np.r_[s, dist]
+    return {"t": t, "s": s, "y": y, "t_push": t_push, "t_flight": t_fl, "t_absorb": t_abs, "vh": vh}
 
 
 def body_roots(k: Keys) -> np.ndarray:

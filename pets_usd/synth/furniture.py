@@ -190,14 +190,14 @@ def _local_piece(kind: str, rng: np.random.Generator) -> tuple[list[tuple[str, B
         parts = [("body", _box(-w / 2, 0.0, -d / 2, w / 2, h, d / 2))]
         surfaces = [Surface("top", h, (-w / 2, -d / 2), (w / 2, d / 2), "")]
     elif kind == "stool":
-        s, h, t = u(0.32, 0.4), u(0.45, 0.65), 0.04
+        s, h, t = u(0.38, 0.44), u(0.45, 0.65), 0.04
         parts = _legs(s, s, h - t, 0.035, 0.02) + [("seat", _box(-s / 2, h - t, -s / 2, s / 2, h, s / 2))]
         surfaces = [Surface("seat", h, (-s / 2, -s / 2), (s / 2, s / 2), "")]
     elif kind == "cat_tree":
-        b = u(0.5, 0.6)
+        b = u(0.7, 0.8)
         parts = [("base", _box(-b / 2, 0.0, -b / 2, b / 2, 0.05, b / 2))]
         levels = (u(0.35, 0.5), u(0.72, 0.88), u(1.05, 1.2))
-        p = u(0.36, 0.42)
+        p = u(0.38, 0.42)
         offsets = ((-(b - p) / 2, -(b - p) / 2), ((b - p) / 2, (b - p) / 2), (-(b - p) / 2, (b - p) / 2))
         for i, (y, (ox, oz)) in enumerate(zip(levels, offsets)):
             parts.append((f"post{i}", _box(ox - 0.05, 0.05, oz - 0.05, ox + 0.05, y - 0.03, oz + 0.05)))

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pets_usd.synth.gait import TROT, WALK
-from pets_usd.synth.surfaces import SurfaceMap, surface_map
+from pets_usd.synth.surfaces import STAND_PAW_RECT, SurfaceMap, surface_map
 
 JUMP_UP_RANGE = (0.2, 1.0)  # height gain (metres) a cat jumps up in one go here
 JUMP_DOWN_RANGE = (0.2, 1.25)
@@ -28,9 +28,9 @@ class PlannerConfig:
 
     w_walk: float = 3.0
     w_trot: float = 1.0
-    w_jump_up: float = 3.0
-    w_jump_down: float = 3.0
-    w_turn: float = 0.8
+    w_jump_up: float = 6.0
+    w_jump_down: float = 4.0
+    w_turn: float = 0.4
     w_idle: float = 0.8
     w_sit: float = 1.0
     w_lie: float = 0.6
@@ -62,7 +62,7 @@ class RoomPlanner:
         for _ in range(tries):
             xz = np.array([rng.uniform(s.lo[0], s.hi[0]), rng.uniform(s.lo[1], s.hi[1])])
             yaw = rng.uniform(-np.pi, np.pi)
-            if m.pose_ok(xz[None], np.array([yaw]))[0]:
+            if m.pose_ok(xz[None], np.array([yaw]), paw_rect=STAND_PAW_RECT)[0]:
                 return xz, float(yaw)
         return None
 
@@ -83,15 +83,17 @@ class RoomPlanner:
         pts = np.array([[xs[i], zs[j]] for i, j in cells])
         pts[0], pts[-1] = start, goal
         pts = _shortcut(pts, free, xs, zs, self.cell)
-        pts = _chaikin(pts, 4)
+        pts = _smooth_path(pts)
         # every pose along the path must fit (paws on, body clear), heading along the path
-        d = np.gradient(pts, axis=0)
-        yaw = np.arctan2(d[:, 0], d[:, 1])
         dense = _resample(pts, 0.03)
         dd = np.gradient(dense, axis=0)
-        if not self.maps[name].pose_ok(dense, np.arctan2(dd[:, 0], dd[:, 1])).all():
+        heading = np.arctan2(dd[:, 0], dd[:, 1])
+        arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))]
+        ends = (arc < 0.1) | (arc > arc[-1] - 0.1)  # paws settle at home where the walk starts and stops
+        m = self.maps[name]
+        if not (m.pose_ok(dense[~ends], heading[~ends]).all()
+                and m.pose_ok(dense[ends], heading[ends], paw_rect=STAND_PAW_RECT).all()):
             return None
-        del yaw
         return pts
 
     def _cell(self, xz, xs, zs):
@@ -118,26 +120,50 @@ class RoomPlanner:
         return None
 
     # ----------------------------------------------------------------- jumps
-    def jump_options(self, rng, name: str, start: np.ndarray, up: bool, tries: int = 60):
-        """Candidate jumps from surface ``name``: list of (approach path or None, take-off xz, landing xz, surface)."""
+    def jump_options(self, rng, name: str, start: np.ndarray, up: bool, tries: int = 40):
+        """Candidate jumps from surface ``name``: list of (approach path or None, take-off xz, landing xz, surface).
+
+        Jumps cross an edge of the higher surface roughly at right angles: a jump up lands
+        15 to 35 cm inside an edge of the target, a jump down takes off 10 to 25 cm inside
+        an edge of the current surface. Take-off and landing poses must fit, the ballistic
+        arc must clear every box, and the take-off spot must be reachable on foot.
+        """
         here = self.maps[name]
         h0 = here.surface.height
         lo, hi = JUMP_UP_RANGE if up else JUMP_DOWN_RANGE
-        targets = [m for m in self.maps.values() if m.surface.name != name and lo <= (m.surface.height - h0) * (1 if up else -1) <= hi]
+        targets = [m for m in self.maps.values()
+                   if m.surface.name != name and lo <= (m.surface.height - h0) * (1 if up else -1) <= hi]
         out = []
         for m in targets:
+            edge_rect = m.surface if up else here.surface
             for _ in range(tries):
-                s = m.surface
-                land = np.array([rng.uniform(s.lo[0], s.hi[0]), rng.uniform(s.lo[1], s.hi[1])])
-                ang = rng.uniform(-np.pi, np.pi)
+                side = int(rng.integers(4))
+                normal = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])[side]
+                x0, z0 = edge_rect.lo
+                x1, z1 = edge_rect.hi
+                depth = rng.uniform(0.15, 0.35) if up else rng.uniform(0.1, 0.25)
+                along = rng.uniform(0.0, 1.0)
+                if side < 2:
+                    x = x0 + depth if side == 0 else x1 - depth
+                    p = np.array([x, z0 + along * (z1 - z0)])
+                else:
+                    z = z0 + depth if side == 2 else z1 - depth
+                    p = np.array([x0 + along * (x1 - x0), z])
+                ang = np.arctan2(normal[0], normal[1]) + rng.uniform(-0.3, 0.3)
+                direction = np.array([np.sin(ang), np.cos(ang)])
                 dist = rng.uniform(*JUMP_REACH)
-                take = land - dist * np.array([np.sin(ang), np.cos(ang)])
-                if not here.surface.contains(take):
+                if up:  # p is the landing point, the jump heads into the target (against the normal)
+                    direction, ang = -direction, ang + np.pi
+                    land, take = p, p - dist * direction
+                else:
+                    take, land = p, p + dist * direction
+                if not (here.surface.contains(take) and m.surface.contains(land)):
                     continue
                 yaw = np.array([ang])
-                if not (here.pose_ok(take[None], yaw)[0] and m.pose_ok(land[None], yaw)[0]):
+                if not (here.pose_ok(take[None], yaw, paw_rect=STAND_PAW_RECT)[0]
+                        and m.pose_ok(land[None], yaw, paw_rect=STAND_PAW_RECT)[0]):
                     continue
-                if not self._arc_clear(take, land, h0, s.height, ang):
+                if not self.arc_clear(take, land, h0, m.surface.height):
                     continue
                 if np.linalg.norm(take - start) < 0.05:
                     approach = None
@@ -145,23 +171,31 @@ class RoomPlanner:
                     approach = self.path(name, start, take)
                     if approach is None:
                         continue
-                out.append((approach, take, land, s))
+                out.append((approach, take, land, m.surface))
                 break
         return out
 
-    def _arc_clear(self, take, land, h0, h1, yaw) -> bool:
-        """The body's ground rectangle above the arc must not meet a box between the two heights."""
-        hi = max(h0, h1)
-        lo = min(h0, h1)
+    def arc_clear(self, take, land, h0: float, h1: float, radius: float = 0.22, fps: float = 30.0) -> bool:
+        """Whether the jump's ballistic path (:func:`~pets_usd.synth.behaviours.jump_arc`) clears every box.
+
+        At each sample the cat is a column of ``radius`` around the root from its lowest point
+        (the paws: the arc in flight, the support during push and absorb) up 0.35 m.
+        """
+        from pets_usd.synth.behaviours import jump_arc
+
+        d = land - take
+        dist = float(np.linalg.norm(d))
+        arc = jump_arc(h0, h1, dist, fps * 2)
+        t, s, y = arc["t"], arc["s"], arc["y"]
+        low = np.where(t < arc["t_push"], h0, np.where(t < arc["t_push"] + arc["t_flight"], y, h1))
+        xz = take[None] + s[:, None] * (d / max(dist, 1e-9))[None]
         for _, b in self.room.boxes():
-            if b.lo[1] >= hi + 0.35 or b.hi[1] <= lo + 0.01:
-                continue
-            # boxes reaching above the landing surface between take-off and landing block the arc
-            if b.hi[1] > hi + 0.01:
-                for u in np.linspace(0.15, 0.85, 8):
-                    p = take + u * (land - take)
-                    if b.lo[0] - 0.1 < p[0] < b.hi[0] + 0.1 and b.lo[2] - 0.1 < p[1] < b.hi[2] + 0.1:
-                        return False
+            dx = np.maximum(np.maximum(b.lo[0] - xz[:, 0], xz[:, 0] - b.hi[0]), 0)
+            dz = np.maximum(np.maximum(b.lo[2] - xz[:, 1], xz[:, 1] - b.hi[2]), 0)
+            near = np.hypot(dx, dz) < radius
+            hit = near & (b.hi[1] > low + 0.015) & (b.lo[1] < low + 0.35)
+            if hit.any():
+                return False
         return True
 
 
@@ -227,6 +261,29 @@ def _chaikin(pts, iterations: int):
     return pts
 
 
+def _smooth_path(pts, step: float = 0.02, sigma: float = 0.1):
+    """Resample a polyline [P, 2] every ``step`` metres and smooth it with a Gaussian of ``sigma`` metres.
+
+    The ends stay in place (odd reflection), so the curvature is bounded by about 1 / sigma.
+    """
+    dense = _resample(pts, step)
+    if len(dense) < 3:
+        return dense
+    k = int(np.ceil(3 * sigma / step))
+    w = np.exp(-0.5 * (np.arange(-k, k + 1) * step / sigma) ** 2)
+    w /= w.sum()
+    out = dense.copy()
+    for dim in range(2):
+        x = dense[:, dim]
+        pad_l = 2 * x[0] - x[1 : k + 1][::-1]
+        pad_r = 2 * x[-1] - x[-k - 1 : -1][::-1]
+        if len(pad_l) < k or len(pad_r) < k:
+            return dense
+        out[:, dim] = np.convolve(np.r_[pad_l, x, pad_r], w, mode="valid")
+    out[0], out[-1] = dense[0], dense[-1]
+    return out
+
+
 def _resample(pts, step):
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     arc = np.r_[0.0, np.cumsum(seg)]
@@ -290,7 +347,7 @@ def _build(pick, b, planner: RoomPlanner, rng, config: PlannerConfig) -> bool:
         for _ in range(10):
             delta = rng.choice([-1, 1]) * rng.uniform(0.6, 2.8)
             yaws = st.yaw + np.linspace(0, delta, 12)
-            if m.pose_ok(np.repeat(st.xz[None], 12, 0), yaws).all():
+            if m.pose_ok(np.repeat(st.xz[None], 12, 0), yaws, paw_rect=STAND_PAW_RECT).all():
                 b.turn(st.yaw + delta)
                 return True
         return False

@@ -15,8 +15,9 @@ import numpy as np
 from pets_usd.synth.furniture import Surface
 
 # (x_min, x_max, z_min, z_max) in the cat's ground frame, metres.
-PAW_RECT = (-0.085, 0.085, -0.27, 0.25)
-BODY_RECT = (-0.10, 0.10, -0.30, 0.30)
+PAW_RECT = (-0.085, 0.085, -0.27, 0.25)  # walking: paws reach forward and back of their home
+STAND_PAW_RECT = (-0.085, 0.085, -0.19, 0.17)  # standing, sitting, turning, take-off and landing
+BODY_RECT = (-0.10, 0.10, -0.42, 0.28)
 BAND = 0.45  # the cat's height band above its support surface (metres)
 
 
@@ -32,13 +33,17 @@ class SurfaceMap:
     surface: Surface
     obstacles: np.ndarray
 
-    def pose_ok(self, xz: np.ndarray, yaw: np.ndarray, paws: bool = True, body: bool = True) -> np.ndarray:
-        """Whether the cat at ground positions ``xz`` [N, 2] facing ``yaw`` [N] fits here -> bool [N]."""
+    def pose_ok(self, xz: np.ndarray, yaw: np.ndarray, paws: bool = True, body: bool = True,
+                paw_rect=PAW_RECT) -> np.ndarray:
+        """Whether the cat at ground positions ``xz`` [N, 2] facing ``yaw`` [N] fits here -> bool [N].
+
+        ``paw_rect`` is :data:`PAW_RECT` for walking poses, :data:`STAND_PAW_RECT` for standing ones.
+        """
         xz = np.atleast_2d(np.asarray(xz, dtype=np.float64))
         yaw = np.broadcast_to(np.asarray(yaw, dtype=np.float64), xz.shape[:1])
         ok = np.ones(len(xz), dtype=bool)
         if paws:
-            c = _rect_corners(xz, yaw, PAW_RECT)  # [N, 4, 2]
+            c = _rect_corners(xz, yaw, paw_rect)  # [N, 4, 2]
             ok &= self.surface.contains(c, margin=0.01).all(-1)
         if body and len(self.obstacles):
             ok &= ~_rects_hit(xz, yaw, BODY_RECT, self.obstacles)
