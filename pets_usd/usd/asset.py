@@ -27,7 +27,7 @@ from pets_usd.usd.schema import (
     apply_limb_joints,
     gf_matrix,
 )
-from pets_usd.usd.stage import CANONICAL, new_stage, save_stage, set_stage_metadata
+from pets_usd.usd.stage import CANONICAL, new_stage, open_stage, save_stage, set_stage_metadata  # noqa: F401
 
 SKINNING_METHODS = {"dqs": "dualQuaternion", "lbs": "classicLinear"}
 DEFAULT_COAT = (0.78, 0.45, 0.18)
@@ -160,20 +160,6 @@ def _find_skel_root(stage: Usd.Stage, root_path: str | None, source: str) -> Usd
         if prim.IsA(UsdSkel.Root):
             return prim
     raise InputError(source, "no SkelRoot prim (not a pet asset)")
-
-
-def open_stage(path: str | os.PathLike) -> Usd.Stage:
-    """Open a USD file, turning USD's failures into :class:`InputError`."""
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise InputError(path, "file not found")
-    try:
-        stage = Usd.Stage.Open(path)
-    except Exception as exc:  # pxr raises Tf.ErrorException with multi-line text
-        raise InputError(path, f"not a readable USD stage ({str(exc).strip().splitlines()[-1][:160]})") from None
-    if stage is None:
-        raise InputError(path, "not a readable USD stage")
-    return stage
 
 
 def read_cat_asset(path_or_stage, root_path: str | None = None) -> CatTemplate:

@@ -7,13 +7,17 @@ and converts between the two.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
+from pets_usd.errors import InputError
 from pets_usd.io import atomic_path
 
 AUTHORING_TOOL = "pets-usd"
@@ -152,3 +156,70 @@ def relative_asset_path(target: str | os.PathLike, from_layer: str | os.PathLike
         return target.as_posix()
     rel = Path(rel).as_posix()
     return rel if rel.startswith("../") else f"./{rel}"
+
+
+@contextlib.contextmanager
+def captured_native_stderr():
+    """Capture what native code (USD's diagnostics) writes to file descriptor 2.
+
+    Yields a list that holds the captured text once the block exits.
+    """
+    import sys
+
+    out: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):
+        yield out
+        return
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield out
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            out.append(tmp.read().decode("utf-8", "replace"))
+
+
+def usd_error_summary(text: str, path: str = "") -> str:
+    """The first useful sentence of a USD error (Tf.ErrorException text), without C++ frames or the path."""
+    messages = re.findall(r" : '(.*?)'\s*(?=\n|$)", text, flags=re.S) or [text.strip()]
+    msg = messages[0].strip().splitlines()[0] if messages[0].strip() else "unreadable"
+    if msg.startswith("Failed to open layer"):
+        return "no layer could be read from it"
+    if path:
+        msg = msg.replace(f"{path}:", "line ")
+    return msg[:200]
+
+
+def open_stage(path: str | os.PathLike, load_payloads: bool = True, allow_composition_errors: bool = False) -> Usd.Stage:
+    """Open a USD stage; every failure becomes one :class:`InputError` line naming the file.
+
+    Composition errors (reference cycles, missing layers) are errors too: a stage that
+    composes only in part would silently lose geometry or animation.
+    """
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise InputError(path, "file not found")
+    if os.path.isdir(path):
+        raise InputError(path, "is a folder, not a USD file")
+    load = Usd.Stage.LoadAll if load_payloads else Usd.Stage.LoadNone
+    try:
+        with captured_native_stderr():
+            stage = Usd.Stage.Open(path, load)
+    except Exception as exc:  # pxr raises Tf.ErrorException with C++ frames in its text
+        raise InputError(path, f"not a readable USD stage ({usd_error_summary(str(exc), path)})") from None
+    if stage is None:
+        raise InputError(path, "not a readable USD stage")
+    errors = [] if allow_composition_errors else stage.GetCompositionErrors()
+    if errors:
+        first = errors[0]
+        kind = {"ErrorArcCycle": "cycle in composition arcs", "ErrorInvalidAssetPath": "missing layer"}.get(
+            type(first).__name__, type(first).__name__.replace("Error", ""))
+        text = " ".join(str(first).split())[:160]
+        more = f" (+{len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise InputError(path, f"composition error ({kind}): {text}{more}")
+    return stage

@@ -45,11 +45,15 @@ def validate_layer(path_or_stage) -> list[ValidationIssue]:
     if isinstance(path_or_stage, Usd.Stage):
         stage = path_or_stage
     else:
-        from pets_usd.usd.asset import open_stage
+        from pets_usd.usd.stage import open_stage
 
-        stage = open_stage(os.fspath(path_or_stage))
+        stage = open_stage(os.fspath(path_or_stage), allow_composition_errors=True)
+    from pets_usd.usd.stage import captured_native_stderr
+
+    with captured_native_stderr():  # USD's own warnings repeat what the validators report
+        errors = _context().Validate(stage)
     issues = []
-    for err in _context().Validate(stage):
+    for err in errors:
         if err.GetType() != UsdValidation.ValidationErrorType.Error:
             continue
         sites = tuple(str(s.GetPrim().GetPath()) if s.GetPrim() else str(s.GetProperty().GetPath()) if s.GetProperty() else ""
