@@ -402,17 +402,71 @@ def _sphere(radius: float, nu: int = 32, nv: int = 16):
     last = len(pts) - 1
     for i in range(nu):
         counts.append(3)
-        idx += [last, 1 + (nv - 2) * nu + i, 1 + (nv - 2) * nu + (i + 1) % nu]
+        idx += [last, 1 + (nv - 2) * nu + (i + 1) % nu, 1 + (nv - 2) * nu + i]
     return np.array(pts), np.array(counts), np.array(idx), True
 
 
+def _lathe(profile: list[tuple[float, float]], nu: int = 32):
+    """Surface of revolution about +Z of a (radius, z) profile, capped where the radius is 0 at the ends."""
+    pts, counts, idx = [], [], []
+    rings = []
+    for r, z in profile:
+        if r <= 0:
+            rings.append([len(pts)])
+            pts.append([0.0, 0.0, z])
+        else:
+            rings.append(list(range(len(pts), len(pts) + nu)))
+            pts += [[r * math.cos(2 * math.pi * i / nu), r * math.sin(2 * math.pi * i / nu), z] for i in range(nu)]
+    for a, b in zip(rings[:-1], rings[1:]):
+        for i in range(nu):
+            if len(a) == 1 and len(b) == 1:
+                continue
+            if len(a) == 1:
+                counts.append(3)
+                idx += [a[0], b[(i + 1) % nu], b[i]]
+            elif len(b) == 1:
+                counts.append(3)
+                idx += [a[i], a[(i + 1) % nu], b[0]]
+            else:
+                counts.append(4)
+                idx += [a[i], a[(i + 1) % nu], b[(i + 1) % nu], b[i]]
+    return np.array(pts, float), np.array(counts), np.array(idx)
+
+
+def _axis_matrix(axis: str) -> np.ndarray:
+    """Rotation [3, 3] (row vectors) taking +Z to the gprim's axis."""
+    if axis == "X":
+        return np.array([[0, 1.0, 0], [0, 0, 1.0], [1.0, 0, 0]])
+    if axis == "Y":
+        return np.array([[0, 0, 1.0], [1.0, 0, 0], [0, 1.0, 0]])
+    return np.eye(3)
+
+
 def _gprim_geometry(prim: Usd.Prim, time: float):
-    """Tessellated (points, counts, indices, smooth) of a Cube or Sphere gprim (stage units)."""
+    """Tessellated (points, counts, indices, smooth) of a Cube, Sphere, Cylinder, Cone or Plane gprim."""
     tc = Usd.TimeCode(time)
+
+    def get(name, default):
+        attr = prim.GetAttribute(name)
+        v = attr.Get(tc) if attr else None
+        return default if v is None else v
+
     if prim.IsA(UsdGeom.Cube):
-        return _cube(float(UsdGeom.Cube(prim).GetSizeAttr().Get(tc) or 2.0))
+        return _cube(float(get("size", 2.0)))
     if prim.IsA(UsdGeom.Sphere):
-        return _sphere(float(UsdGeom.Sphere(prim).GetRadiusAttr().Get(tc) or 1.0))
+        return _sphere(float(get("radius", 1.0)))
+    if prim.IsA(UsdGeom.Cylinder) or prim.IsA(UsdGeom.Cone):
+        h, r = float(get("height", 2.0)), float(get("radius", 1.0))
+        if prim.IsA(UsdGeom.Cone):
+            prof = [(0.0, -h / 2), (r, -h / 2), (0.0, h / 2)]
+        else:
+            prof = [(0.0, -h / 2), (r, -h / 2), (r, h / 2), (0.0, h / 2)]
+        pts, counts, idx = _lathe(prof)
+        return pts @ _axis_matrix(str(get("axis", "Z"))), counts, idx, False
+    if prim.GetTypeName() == "Plane":
+        w, length = float(get("width", 2.0)) / 2, float(get("length", 2.0)) / 2
+        pts = np.array([[-w, -length, 0], [w, -length, 0], [w, length, 0], [-w, length, 0]], float)
+        return pts @ _axis_matrix(str(get("axis", "Z"))), np.array([4]), np.arange(4), False
     return None
 
 
@@ -467,6 +521,8 @@ def collect_meshes(stage: Usd.Stage, time: float) -> list[RenderMesh]:
     tc = Usd.TimeCode(time)
     unsupported: set[str] = set()
     for prim in stage.Traverse(TRAVERSAL):
+        if prim.IsA(UsdGeom.PointInstancer):
+            unsupported.add("PointInstancer")
         if not prim.IsA(UsdGeom.Gprim):
             continue
         if not _renderable(prim, time):

@@ -303,3 +303,52 @@ def moving_camera_stage(path: Path) -> Path:
     xf.AddRotateXOp().Set(-90.0)  # look straight down
     save_stage(stage, path)
     return path
+
+
+def surface_inputs_stage(path: Path, kind: str) -> Path:
+    """Cards exercising UsdPreviewSurface inputs, seen by a camera at the origin looking down -Z.
+
+    kind = "opacity": a fully transparent white card (opacity 0) in front of a red card, under a dome.
+    kind = "emissive": a black card emitting red, with a zero-intensity light (so no default rig).
+    kind = "normal" / "flat": a white card lit head-on by a distant light, with / without a normal
+    map that tilts every normal 60 degrees.
+    """
+    from pets_usd.render.outputs import write_png
+
+    stage = _new(path)
+    cam = UsdGeom.Camera.Define(stage, "/World/Cam")
+    cam.CreateFocalLengthAttr(18.0)
+    cam.CreateHorizontalApertureAttr(36.0)
+    cam.CreateVerticalApertureAttr(27.0)
+    front = quad_mesh(stage, "/World/Front", [(-1, -1, -3), (1, -1, -3), (1, 1, -3), (-1, 1, -3)])
+    mat = _preview_material(stage, "/World/Looks/Front", color=(0.9, 0.9, 0.9))
+    shader = UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/Front/PreviewSurface"))
+    if kind == "opacity":
+        shader.CreateInput("opacity", Sdf.ValueTypeNames.Float).Set(0.0)
+        quad_mesh(stage, "/World/Back", [(-3, -3, -5), (3, -3, -5), (3, 3, -5), (-3, 3, -5)], color=(0.9, 0.05, 0.05))
+        UsdLux.DomeLight.Define(stage, "/World/Dome")
+    elif kind == "emissive":
+        shader.GetInput("diffuseColor").Set(Gf.Vec3f(0, 0, 0))
+        shader.CreateInput("emissiveColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(2.0, 0.0, 0.0))
+        UsdLux.DistantLight.Define(stage, "/World/Off").CreateIntensityAttr(0.0)
+    else:
+        UsdLux.DistantLight.Define(stage, "/World/Sun").CreateIntensityAttr(3.0)  # shines down -Z, head-on
+        if kind == "normal":
+            n = np.array([np.sin(np.radians(60)), 0.0, np.cos(np.radians(60))])
+            write_png(path.parent / "tilt.png", np.full((4, 4, 3), np.round((n + 1) / 2 * 255), np.uint8))
+            reader = UsdShade.Shader.Define(stage, "/World/Looks/Front/Reader")
+            reader.CreateIdAttr("UsdPrimvarReader_float2")
+            reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
+            reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
+            tex = UsdShade.Shader.Define(stage, "/World/Looks/Front/NormalTex")
+            tex.CreateIdAttr("UsdUVTexture")
+            tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath("./tilt.png"))
+            tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("raw")
+            tex.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(2, 2, 2, 1))
+            tex.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(-1, -1, -1, 0))
+            tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.ConnectableAPI(), "result")
+            tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+            shader.CreateInput("normal", Sdf.ValueTypeNames.Normal3f).ConnectToSource(tex.ConnectableAPI(), "rgb")
+    UsdShade.MaterialBindingAPI.Apply(front.GetPrim()).Bind(mat)
+    save_stage(stage, path)
+    return path

@@ -61,3 +61,32 @@ def test_variant_set_selection_changes_the_render_not_the_file(tmp_path, tiny):
         render_stage(path, tmp_path / "g", tiny(variant_selections={"look": "green"}))
     with pytest.raises(InputError, match="no prim has a variant set named 'nope'"):
         render_stage(path, tmp_path / "n", tiny(variant_selections={"nope": "x"}))
+
+
+def _centre(img):
+    h, w = img.shape[:2]
+    return img[h // 2 - 2 : h // 2 + 2, w // 2 - 2 : w // 2 + 2, :3].mean(axis=(0, 1))
+
+
+def test_opacity_zero_shows_what_is_behind(tmp_path, tiny):
+    path = stages.surface_inputs_stage(tmp_path / "o.usda", "opacity")
+    assert validate_layer(path) == []
+    c = _centre(read_image(render_stage(path, tmp_path / "out", tiny(spp=8)).png[0]))
+    assert c[0] > 0.5 and c[1] < 0.35  # the red card behind, not the white one in front
+
+
+def test_emissive_color_becomes_an_area_emitter(tmp_path, tiny):
+    path = stages.surface_inputs_stage(tmp_path / "e.usda", "emissive")
+    img = read_image(render_stage(path, tmp_path / "out", tiny(spp=8)).png[0])
+    c = _centre(img)
+    assert c[0] > 0.95 and c[1] < 0.05
+    assert img[0, 0, :3].max() < 0.05  # nothing else is lit
+
+
+def test_normal_map_tilts_the_shading(tmp_path, tiny):
+    flat = _centre(read_image(render_stage(stages.surface_inputs_stage(tmp_path / "f.usda", "flat"), tmp_path / "a", tiny(spp=8)).png[0]))
+    path = stages.surface_inputs_stage(tmp_path / "n.usda", "normal")
+    assert validate_layer(path) == []
+    tilted = _centre(read_image(render_stage(path, tmp_path / "b", tiny(spp=8)).png[0]))
+    assert flat.mean() > 0.3
+    assert tilted.mean() < 0.85 * flat.mean()  # cos 60 = 0.5 in linear light

@@ -102,3 +102,23 @@ def test_xform_time_samples_move_the_mesh():
     (m,) = collect_meshes(stage, 0.0)
     assert m.poser.varying
     np.testing.assert_allclose(m.world_positions(5.0) - m.world_positions(0.0), [[1, 0, 0]] * 4, atol=1e-9)
+
+
+def test_gprims_are_closed_and_wound_outwards():
+    stage = Usd.Stage.CreateInMemory()
+    UsdGeom.Cube.Define(stage, "/Cube")
+    UsdGeom.Sphere.Define(stage, "/Sphere")
+    UsdGeom.Cylinder.Define(stage, "/Cylinder").CreateAxisAttr("Y")
+    cone = UsdGeom.Cone.Define(stage, "/Cone")
+    cone.CreateHeightAttr(4.0)
+    cone.CreateAxisAttr("X")
+    meshes = {m.path: m for m in collect_meshes(stage, 0.0)}
+    assert set(meshes) == {"/Cube", "/Sphere", "/Cylinder", "/Cone"}
+    for path, m in meshes.items():
+        p = m.world_positions(0.0)
+        t = m.triangles
+        n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+        outward = np.einsum("ij,ij->i", n, p[t].mean(axis=1) - p.mean(axis=0))
+        assert (outward > 0).all(), path
+    cone_pts = meshes["/Cone"].world_positions(0.0)
+    assert cone_pts[:, 0].min() == pytest.approx(-2.0) and cone_pts[:, 0].max() == pytest.approx(2.0)
