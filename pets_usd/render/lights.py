@@ -4,7 +4,9 @@ Radiance of every light = ``color * intensity * 2^exposure`` (times the
 blackbody colour when ``enableColorTemperature``); ``normalize`` divides area
 lights by their world-space area. Conventions:
 
-- DomeLight -> ``envmap`` (texture file, through OpenImageIO) or ``constant``.
+- DomeLight -> ``envmap`` (latlong texture file, through OpenImageIO; Mitsuba's
+  mapping equals USD's OpenEXR convention, and DomeLight_1's ``poleAxis`` is
+  honoured) or ``constant``.
 - DistantLight -> ``directional`` along the light's -Z; its intensity is taken
   as the irradiance on a perpendicular surface (``angle`` ignored), as real-time
   viewers do.
@@ -95,6 +97,12 @@ def stage_lights(stage: Usd.Stage, time: float, textures=None) -> LightSet:
 
                 img = read_image(path)[..., :3] * L.astype(np.float32)
                 rot = m[:3, :3] / np.array([[sx], [sy], [sz]])
+                # Mitsuba's envmap and USD's latlong dome agree (OpenEXR convention: +Y pole,
+                # image centre towards +Z, u = 0.25 towards +X). DomeLight_1 turns the pole to
+                # the stage's up axis (poleAxis "scene") or to +Z.
+                pole = str(_get(prim, "poleAxis", "scene", time))
+                if tname == "DomeLight_1" and (pole == "Z" or (pole == "scene" and UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z)):
+                    rot = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]]) @ rot  # +Y -> +Z, before the dome's xform
                 mrow = np.eye(4)
                 mrow[:3, :3] = rot
                 emitters[key] = {"type": "envmap", "bitmap": mi.Bitmap(np.ascontiguousarray(img, np.float32)),

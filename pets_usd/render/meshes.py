@@ -261,7 +261,8 @@ def _material_st_name(material: UsdShade.Material | None) -> str | None:
         if shader and str(shader.GetIdAttr().Get() or "").startswith("UsdPrimvarReader_float2"):
             inp = shader.GetInput("varname")
             if inp:
-                value = inp.Get()
+                attrs = inp.GetValueProducingAttributes()  # follows connections to material inputs
+                value = attrs[0].Get() if attrs else inp.Get()
                 if value:
                     return str(value)
     return None

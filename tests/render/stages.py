@@ -352,3 +352,27 @@ def surface_inputs_stage(path: Path, kind: str) -> Path:
     UsdShade.MaterialBindingAPI.Apply(front.GetPrim()).Bind(mat)
     save_stage(stage, path)
     return path
+
+
+def dome_texture_stage(path: Path, look: tuple, up_axis: str = "Y", schema: str = "DomeLight") -> Path:
+    """Only a textured dome, seen by a narrow camera at the origin looking along ``look``.
+
+    The latlong texture is red around longitude +90 degrees (+X), blue at the top rows (the pole),
+    green elsewhere."""
+    from pets_usd.render.outputs import write_png
+
+    img = np.zeros((32, 64, 3), np.uint8)
+    img[..., 1] = 200
+    img[8:24, 12:20] = (255, 0, 0)  # u in [0.19, 0.31]: around u = 0.25 (longitude +pi/2 -> +X)
+    img[:3] = (0, 0, 255)
+    write_png(path.parent / "sky.png", img)
+    stage = _new(path, up=up_axis)
+    dome = stage.DefinePrim("/World/Dome", schema)
+    dome.CreateAttribute("inputs:texture:file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath("./sky.png"))
+    dome.CreateAttribute("inputs:texture:format", Sdf.ValueTypeNames.Token).Set("latlong")
+    up = (0, 1, 0) if tuple(look) not in ((0, 1, 0), (0, -1, 0)) else (0, 0, -1)
+    if up_axis == "Z" and tuple(look) == (0, 0, 1):
+        up = (0, 1, 0)
+    add_camera(stage, "/World/Cam", (0, 0, 0), look, up=up, focal=200.0)
+    save_stage(stage, path)
+    return path

@@ -90,3 +90,16 @@ def test_normal_map_tilts_the_shading(tmp_path, tiny):
     tilted = _centre(read_image(render_stage(path, tmp_path / "b", tiny(spp=8)).png[0]))
     assert flat.mean() > 0.3
     assert tilted.mean() < 0.85 * flat.mean()  # cos 60 = 0.5 in linear light
+
+
+@pytest.mark.parametrize("look,colour", [((1, 0, 0), 0), ((-1, 0, 0), 1), ((0, 0, 1), 1), ((0, 1, 0), 2)])
+def test_dome_texture_follows_the_openexr_latlong_convention(tmp_path, tiny, look, colour):
+    path = stages.dome_texture_stage(tmp_path / "dome.usda", look)
+    img = read_image(render_stage(path, tmp_path / "out", tiny(spp=4)).png[0])
+    assert int(np.argmax(_centre(img))) == colour
+
+
+def test_dome_light_1_pole_follows_a_z_up_stage(tmp_path, tiny):
+    path = stages.dome_texture_stage(tmp_path / "dome.usda", (0, 0, 1), up_axis="Z", schema="DomeLight_1")
+    img = read_image(render_stage(path, tmp_path / "out", tiny(spp=4)).png[0])
+    assert int(np.argmax(_centre(img))) == 2  # looking up +Z sees the pole (blue)
