@@ -91,7 +91,7 @@ def evaluate(
         clips: indexable dataset of clip dicts.
         num_samples: N samples per clip (Diversity, APD, minADE).
         seed: seed of the sample draws (clip i uses seed * 100003 + i).
-        max_clips: evaluate at most this many clips.
+        max_clips: evaluate at most this many clips, spread evenly over the dataset.
         skeleton: the skeleton that A drives (default: the quad cat).
         limb_points: the floating error uses this many of P_limb's points (evenly strided; the
             Chamfer of 256 points x 2048 background points x 65 frames x N samples dominates the
@@ -110,9 +110,12 @@ def evaluate(
     skeleton = skeleton or quad_skeleton()
     model.eval()
     fps = float(model.cfg.fps)
-    n = len(clips) if max_clips is None else min(len(clips), max_clips)
+    from pets_usd.train import spread
+
+    chosen = spread(len(clips), max_clips)
+    n = len(chosen)
     per_clip, refs, examples = [], [], []
-    for i in tqdm(range(n), desc="eval", disable=not progress):
+    for i in tqdm(chosen, desc="eval", disable=not progress):
         c = {k: torch.as_tensor(v) for k, v in clips[i].items()}
         jump = c.get("jump", torch.zeros(c["g"].shape[0], dtype=torch.bool)).bool()
         mask = ~jump
@@ -221,4 +224,29 @@ def ablation_rows(results: Mapping[str, Mapping[str, Any]]) -> list[dict[str, An
     for name, doc in results.items():
         m = doc["metrics"] if "metrics" in doc else doc
         rows.append({"name": name, **{k: float(m[k]) for k in METRICS if k in m}})
+    return rows
+
+
+def read_reports(reports: Mapping[str, str | os.PathLike]) -> dict[str, dict[str, Any]]:
+    """{row name: metrics.json document} from {row name: report folder}."""
+    from pets_usd.errors import InputError
+
+    out = {}
+    for name, folder in reports.items():
+        p = Path(folder) / "metrics.json"
+        try:
+            out[name] = json.loads(p.read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise InputError(p, f"unreadable evaluation report ({exc.__class__.__name__})") from None
+    return out
+
+
+def write_ablation_json(reports: Mapping[str, str | os.PathLike], path: str | os.PathLike, force: bool = False) -> list[dict[str, Any]]:
+    """Write the ablation rows (one object per row: name + each metric by name) as JSON; returns them.
+
+    Example:
+        >>> # write_ablation_json({"full": "runs/eval_full", "w/o L_CDD": "runs/eval_nocdd"}, "docs/ablation.json")  # doctest: +SKIP
+    """
+    rows = ablation_rows(read_reports(reports))
+    atomic_write_text(path, json.dumps(rows, indent=2) + "\n", force)
     return rows

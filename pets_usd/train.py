@@ -120,6 +120,20 @@ def split_indices(n: int, val_fraction: float, seed: int) -> tuple[list[int], li
     return sorted(perm[n_val:]), sorted(perm[:n_val])
 
 
+def spread(n: int, k: int | None) -> list[int]:
+    """At most ``k`` indices spread evenly over range(n) (all of them when k is None or >= n).
+
+    Example:
+        >>> spread(10, 3)
+        [0, 4, 9]
+    """
+    if k is None or k >= n:
+        return list(range(n))
+    if k <= 1:
+        return [0][:k]
+    return sorted({round(i * (n - 1) / (k - 1)) for i in range(k)})
+
+
 def sample_generator(seed: int, step: int, position: int, stream: int) -> torch.Generator:
     """Generator for one sample of one step (stream 1: latent noise)."""
     return torch.Generator().manual_seed(((seed * 1_000_003 + step) * 4096 + position) * 4 + stream)
@@ -316,7 +330,7 @@ def train(
         tr_idx, va_idx = split_indices(len(train_set), train_cfg.val_fraction, train_cfg.seed)
         val_source = train_set
     else:
-        tr_idx, va_idx = list(range(len(train_set))), list(range(min(len(val_set), train_cfg.max_val_clips)))
+        tr_idx, va_idx = list(range(len(train_set))), spread(len(val_set), train_cfg.max_val_clips)
         val_source = val_set
     if not tr_idx:
         raise PetsError("the training set is empty")

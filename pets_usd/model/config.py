@@ -37,10 +37,10 @@ class ModelConfig:
     # widths
     time_dim: int = 128  # tau_t, sinusoidal (the paper's T x 128 time embeddings)
     fourier_octaves: int = 4  # Fourier features x, sin(2^k pi x), cos(2^k pi x), k < octaves
-    pointnet_widths: tuple[int, ...] = (64, 128, 128)
+    pointnet_widths: tuple[int, ...] = (32, 64, 128)
     code_dim: int = 128  # width of every condition code (z_bg, z_limb, z_G0, z_fg, z_A0)
-    channels: int = 128  # ConvNet channels over time
-    hidden: int = 256  # MLP hidden width
+    channels: int = 96  # ConvNet channels over time
+    hidden: int = 192  # MLP hidden width
     latent_trajectory: int = 32  # dim of z_G
     latent_articulation: int = 32  # dim of z_A
     # losses (paper weights)
