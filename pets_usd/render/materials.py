@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Sdf, Usd, UsdShade
 
+from pets_usd.errors import PetsError
+
 log = logging.getLogger(__name__)
 
 _CHANNELS = {"r": 0, "g": 1, "b": 2, "a": 3}
@@ -209,10 +211,15 @@ def surface_bsdf(mi, surface: PreviewSurface | None, mesh, textures: TextureCach
 
     def param(value, role):
         if isinstance(value, TextureRef):
+            fallback = _rgb((0.18, 0.18, 0.18)) if role == "color" else 0.5
             if mesh.uvs is None:
                 warnings.warn(f"{mesh.path}: material {surface.source} uses textures but the mesh has no st; using grey")
-                return _rgb((0.18, 0.18, 0.18)) if role == "color" else 0.5
-            return textures.texture(mi, value, role)
+                return fallback
+            try:
+                return textures.texture(mi, value, role)
+            except PetsError as exc:
+                warnings.warn(f"{surface.source}: texture not rendered ({exc}); using grey")
+                return fallback
         return _rgb(value) if role == "color" else float(value)
 
     inner: dict = {

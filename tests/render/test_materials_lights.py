@@ -103,3 +103,12 @@ def test_dome_light_1_pole_follows_a_z_up_stage(tmp_path, tiny):
     path = stages.dome_texture_stage(tmp_path / "dome.usda", (0, 0, 1), up_axis="Z", schema="DomeLight_1")
     img = read_image(render_stage(path, tmp_path / "out", tiny(spp=4)).png[0])
     assert int(np.argmax(_centre(img))) == 2  # looking up +Z sees the pole (blue)
+
+
+def test_missing_texture_file_warns_and_renders_grey(tmp_path, tiny):
+    path = stages.textured_card_stage(tmp_path / "card.usda")
+    (tmp_path / "quadrants.png").unlink()
+    with pytest.warns(UserWarning, match="texture not rendered"):
+        img = read_image(render_stage(path, tmp_path / "out", tiny()).png[0])
+    c = _centre(img)
+    assert np.ptp(c) < 0.05 and 0.2 < c.mean() < 0.7
