@@ -77,6 +77,10 @@ def test_fit_cli_writes_layer_from_files(tmp_path, capsys):
     template = tmp_path / "cat.usda"
     assert main(["template", "-o", str(template)]) == 0
     shot = Usd.Stage.CreateInMemory()
+    from pxr import UsdGeom
+
+    UsdGeom.SetStageMetersPerUnit(shot, 1.0)
+    UsdGeom.SetStageUpAxis(shot, UsdGeom.Tokens.y)
     prim = shot.DefinePrim("/Cat")
     prim.GetReferences().AddReference(str(template))
     prim.GetReferences().AddReference(str(out))

@@ -316,10 +316,11 @@ def write_bvh_skeleton(clip: BvhClip, path: str | os.PathLike, up: str = "y", un
     Example:
         >>> write_bvh_skeleton(parse_bvh("walk.bvh"), "walk.usda", units="cm")   # doctest: +SKIP
     """
-    from pxr import Gf, Kind, Sdf, Usd, UsdSkel, Vt
+    from pxr import Kind, Sdf, Usd, UsdSkel, Vt
 
     from pets_usd.geometry.rotations import matrix_to_quaternion
     from pets_usd.io import check_writable
+    from pets_usd.usd.animation import set_time_samples
     from pets_usd.usd.stage import StageFrame, new_stage, save_stage, set_stage_metadata
 
     check_writable(path, force)
@@ -342,23 +343,20 @@ def write_bvh_skeleton(clip: BvhClip, path: str | os.PathLike, up: str = "y", un
     UsdSkel.BindingAPI.Apply(root.GetPrim()).CreateSkeletonRel().SetTargets([skel.GetPath()])
 
     local = clip.local_transforms()  # [T, J, 4, 4]
-    quats = matrix_to_quaternion(local[..., :3, :3]).astype(np.float32)  # [T, J, 4] wxyz
-    trans = local[..., :3, 3].astype(np.float32)
-    scales = np.ones((clip.num_joints, 3), dtype=np.float16)
+    quats = matrix_to_quaternion(local[..., :3, :3]).astype(np.float32)[..., [1, 2, 3, 0]]  # Vt layout x, y, z, w
+    trans = np.ascontiguousarray(local[..., :3, 3].astype(np.float32))
+    s_val = Vt.Vec3hArray.FromNumpy(np.ones((clip.num_joints, 3), dtype=np.float16))
     t_attr = anim.CreateTranslationsAttr()
     r_attr = anim.CreateRotationsAttr()
     s_attr = anim.CreateScalesAttr()
-    s_val = Vt.Vec3hArray.FromNumpy(scales)
+    layer = stage.GetRootLayer()
+    times = np.arange(clip.num_frames, dtype=np.float64)
     with Sdf.ChangeBlock():
-        for f in range(clip.num_frames):
-            t_attr.Set(Vt.Vec3fArray.FromNumpy(trans[f]), float(f))
-            q = quats[f]
-            r_attr.Set(Vt.QuatfArray([Gf.Quatf(float(w), float(x), float(y), float(z)) for w, x, y, z in q]), float(f))
-            s_attr.Set(s_val, float(f))
-    ext = rest_world[:, :3, 3]
+        set_time_samples(layer, t_attr.GetPath(), times, [Vt.Vec3fArray.FromNumpy(v) for v in trans])
+        set_time_samples(layer, r_attr.GetPath(), times, [Vt.QuatfArray.FromNumpy(np.ascontiguousarray(q)) for q in quats])
+        set_time_samples(layer, s_attr.GetPath(), times, [s_val] * clip.num_frames)
     set_stage_metadata(stage, frame, default_prim=f"/{prim_name}", fps=clip.fps, start=0,
                        end=max(clip.num_frames - 1, 0), comment=f"Imported from {Path(clip.path).name} by pets-usd")
-    del ext
     return save_stage(stage, path, force)
 
 

@@ -104,3 +104,43 @@ def test_malformed_bvh_names_file_and_problem(tmp_path, case):
 def test_missing_bvh(tmp_path):
     with pytest.raises(InputError, match="no such file"):
         parse_bvh(tmp_path / "nope.bvh")
+
+
+def test_cli_bvh_own_skeleton_and_retarget(tmp_path, capsys):
+    from pxr import Usd
+
+    from pets_usd.cli import main
+    from pets_usd.usd.animation import read_animation
+    from pets_usd.usd.validate import validate_layer
+
+    bvh = tmp_path / "walk.bvh"
+    write_quad_bvh(bvh, num_frames=12, up="z", units="cm")
+    own = tmp_path / "own.usda"
+    assert main(["import", "bvh", str(bvh), "-o", str(own), "--up", "z", "--units", "cm"]) == 0
+    assert validate_layer(own) == []
+    cat = tmp_path / "cat.usda"
+    assert main(["template", "-o", str(cat)]) == 0
+    anim = tmp_path / "anim.usda"
+    assert main(["import", "bvh", str(bvh), "-o", str(anim), "--up", "z", "--retarget-to", str(cat)]) == 0
+    assert validate_layer(anim) == []
+    stage = Usd.Stage.CreateInMemory()
+    from pxr import UsdGeom
+
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    prim = stage.DefinePrim("/Cat")
+    prim.GetReferences().AddReference(str(cat))
+    prim.GetReferences().AddReference(str(anim))
+    motion = read_animation(stage, "/Cat")
+    assert motion.num_frames == 12 and motion.num_joints == 25
+    assert np.abs(motion.so3).max() > 0.1
+    # an explicit map naming an unknown joint is refused, nothing written
+    bad = tmp_path / "map.json"
+    bad.write_text('{"L_hip": "NoSuchJoint"}')
+    out = tmp_path / "x.usda"
+    assert main(["import", "bvh", str(bvh), "-o", str(out), "--retarget-to", str(cat), "--map", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "NoSuchJoint" in err and str(bad) in err and not out.exists()
+    # a layer is never overwritten without --force
+    assert main(["import", "bvh", str(bvh), "-o", str(own)]) == 2
+    assert main(["import", "bvh", str(bvh), "-o", str(own), "--force", "--up", "z"]) == 0

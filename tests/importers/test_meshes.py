@@ -100,3 +100,18 @@ def test_refuses_overwrite_and_bad_files(tmp_path):
     with pytest.raises(OutputExistsError):
         import_mesh(tmp_path / "b.obj", tmp_path / "b.usda")
     assert (tmp_path / "b.usda").read_text() == "#usda 1.0\n"
+
+
+def test_cli_import_mesh(tmp_path, capsys):
+    import trimesh
+
+    from pets_usd.cli import main
+
+    src = tmp_path / "box.stl"
+    trimesh.creation.box().export(src)
+    out = tmp_path / "box.usda"
+    assert main(["import", "mesh", str(src), "-o", str(out), "--up", "z", "--units", "mm"]) == 0
+    assert _errors(out) == []
+    assert main(["import", "mesh", str(tmp_path / "none.obj"), "-o", str(tmp_path / "n.usda")]) == 2
+    err = capsys.readouterr().err
+    assert "none.obj: no such file" in err and "Traceback" not in err
