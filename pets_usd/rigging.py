@@ -423,7 +423,16 @@ def fit_quad_skeleton(points: np.ndarray, faces: np.ndarray, config: RigConfig |
             k = partner[i]
             if is_in(rest[i]) and is_in(rest[k]):
                 continue
-            rest[i] = own[i] if is_in(own[i]) else project(i, own[i], False)
+            # move from the symmetric position towards this side's own estimate until both sides are inside
+            sym = rest[i].copy()
+            for f in np.linspace(0.1, 1.0, 10):
+                q = (1 - f) * sym + f * own[i]
+                if is_in(q) and is_in(q * mirror):
+                    rest[i] = q
+                    rest[k] = q * mirror
+                    break
+            else:
+                rest[i] = own[i] if is_in(own[i]) else project(i, own[i], False)
         elif not is_in(rest[i]):
             rest[i] = project(i, rest[i], True)
     skel = quad_from_rest(rest)

@@ -93,8 +93,7 @@ def test_import_recovers_skeleton_and_motion(tmp_path, pikachu, layout, dict_fra
     # the skinned rest mesh lands where the export's per-frame meshes are
     mesh_ref = _world_points(fx, fx.frame_points)
     mesh_err = np.linalg.norm(skinned - mesh_ref, axis=-1)
-    assert mesh_err.max() / body < 2e-3, mesh_err.max() / body
-    assert np.median(mesh_err) / body < 1e-4
+    assert mesh_err.max() / body < 1e-5, mesh_err.max() / body  # measured ~2.5e-7: same Gaussian bones, same DQS
     for p in out.values():
         assert validate_layer(p) == [], p
 
