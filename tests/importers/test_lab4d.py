@@ -136,6 +136,11 @@ def test_dataset_can_read_the_shot(tmp_path):
     motion = read_animation(out["shot"], "/Shot/Cat")
     cat = read_cat_asset(out["shot"], "/Shot/Cat")
     assert motion.num_frames == 4 and motion.fps == 24 and motion.num_joints == cat.skeleton.num_joints
+    from pets_usd.data.dataset import read_shot
+
+    clips, scene, template, _, deps = read_shot(out["shot"])  # what the training dataset reads
+    assert clips[0][0] == "lab4d" and clips[0][1].num_frames == 4
+    assert len(scene.points) > 0 and template.skeleton.num_joints == 25
     from pxr import Usd
 
     stage = Usd.Stage.Open(str(out["shot"]))
