@@ -455,6 +455,27 @@ def read_bone_ellipsoids(path: Path, num_joints: int):
     return (np.stack([o[0] for o in out]), np.stack([o[1] for o in out]), np.stack([o[2] for o in out]))
 
 
+def read_skeleton_drawing(path: Path, num_joints: int) -> np.ndarray | None:
+    """Joint centres [J, 3] of Lab4D's skeleton drawing (J spheres, then boxes on the links), or None."""
+    from pets_usd.importers.meshes import load_mesh_file
+
+    meshes = load_mesh_file(path)
+    pts = np.concatenate([m.points for m in meshes])
+    faces = np.concatenate([m.faces + sum(len(mm.points) for mm in meshes[:i]) for i, m in enumerate(meshes)])
+    comps = _components(pts, faces)
+    if len(comps) <= num_joints:
+        return None
+    spheres = comps[:num_joints]
+    sizes = {len(c) for c in spheres}
+    if len(sizes) != 1:
+        return None
+    centres = np.stack([pts[c].mean(0) for c in spheres])
+    radii = np.array([np.linalg.norm(pts[c] - m, axis=1).std() for c, m in zip(spheres, centres)])
+    if (radii > 1e-3 * np.ptp(pts, axis=0).max() + 1e-9).any():  # not spheres
+        return None
+    return centres
+
+
 # ------------------------------------------------------------------------------ import
 
 
@@ -495,6 +516,8 @@ class Lab4DImport:
         camera: [T, 4, 4] USD camera-to-world, or None.
         weights_from: ``"ellipsoids"`` or ``"skeleton"``.
         rest_residual: RMS bone-centre residual of the rest skeleton fit (export units).
+        drawing_error: where the bone file is Lab4D's skeleton drawing, the largest distance
+            (fraction of body length) between its joints and the recovered skeleton's at frame 0.
     """
 
     export: Lab4DExport
@@ -507,6 +530,7 @@ class Lab4DImport:
     camera: np.ndarray | None
     weights_from: str
     rest_residual: float
+    drawing_error: float | None = None
 
 
 def _axes(name: str, what: str) -> np.ndarray:
@@ -577,6 +601,7 @@ def convert_export(exp: Lab4DExport, config: Lab4DImportConfig | None = None, pr
     points = pts @ k_obj[:3, :3].T + k_obj[:3, 3]
 
     weights_from = "skeleton"
+    drawing_error = None
     bones = gaussian_bones(skeleton)
     if exp.bone_meshes:
         ell = read_bone_ellipsoids(exp.bone_meshes[0], exp.num_joints)
@@ -594,6 +619,17 @@ def convert_export(exp: Lab4DExport, config: Lab4DImportConfig | None = None, pr
             weights_from = "ellipsoids"
         else:
             log.info("%s: bone file is not one ellipsoid per joint; weights from the skeleton", exp.bone_meshes[0])
+            drawn = read_skeleton_drawing(exp.bone_meshes[0], exp.num_joints)
+            if drawn is not None:  # Lab4D's skeleton drawing: check the recovered skeleton against it
+                from pets_usd.skinning import joint_world_positions
+
+                to_space = exp.field2cam_fg[0] if exp.frame_meshes_space == "camera" else np.eye(4)
+                p0 = joint_world_positions(quad_from_rest(rest_obj), exp.joint_so3[:1])[0]
+                p0 = p0 @ to_space[:3, :3].T + to_space[:3, 3]
+                drawing_error = float(np.linalg.norm(p0 - drawn, axis=1).max() / raw_len)
+                if drawing_error > 0.02:
+                    warnings.warn(f"{exp.bone_meshes[0]}: the drawn skeleton is {drawing_error:.1%} of the body length "
+                                  "from the one motion.json gives (axes or layout not as expected?)", stacklevel=2)
     idx, w = skinning_weights(points, bones, top_k=config.top_k)
     normals = np.concatenate([m.normals for m in meshes]) @ a_obj[:3, :3].T
     uv_list = [m.uvs if m.uvs is not None else np.zeros((len(m.points), 2)) for m in meshes]
@@ -611,7 +647,7 @@ def convert_export(exp: Lab4DExport, config: Lab4DImportConfig | None = None, pr
         # USD camera axes (x right, y up, looking down -z) -> OpenCV camera axes: diag(1, -1, -1)
         camera = w_world @ cam_to_world_export @ CV_TO_GL @ np.diag([1 / s, 1 / s, 1 / s, 1.0])
         camera[:, 3] = [0, 0, 0, 1]
-    return Lab4DImport(exp, template, motion, s, k_obj, w_world, e, camera, weights_from, resid)
+    return Lab4DImport(exp, template, motion, s, k_obj, w_world, e, camera, weights_from, resid, drawing_error)
 
 
 def _write_camera(path: Path, result: Lab4DImport, fps: float, force: bool) -> Path:

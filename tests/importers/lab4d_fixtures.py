@@ -87,6 +87,7 @@ def stretched_rest(parents, names) -> np.ndarray:
 
 def write_lab4d_export(folder: Path, layout: str = "main", mesh_path: Path | None = None, num_frames: int = 6,
                        seed: int = 0, dict_frames: bool = False, with_bg: bool = True, with_bones: bool = True,
+                       bone_style: str = "ellipsoids",
                        max_vertices: int = 3000) -> Fixture:
     """Write an export of ``layout`` ("main" or "ppr"; ``dict_frames`` gives lab4dgs dicts)."""
     import trimesh
@@ -181,6 +182,23 @@ def write_lab4d_export(folder: Path, layout: str = "main", mesh_path: Path | Non
         trimesh.Trimesh(v, f, process=False).export(path)
 
     def bone_obj(path: Path, frame: int, to_space: np.ndarray):
+        if bone_style == "drawing":  # Lab4D's skeleton drawing: spheres on joints, then boxes on the links
+            joints = g[frame, :, :3, 3] @ to_space[:3, :3].T + to_space[:3, 3]
+            vs, fs, off = [], [], 0
+            ball = trimesh.creation.uv_sphere(radius=0.02 * body, count=[4, 5])
+            for p in joints:
+                vs.append(np.asarray(ball.vertices) + p)
+                fs.append(np.asarray(ball.faces) + off)
+                off += len(ball.vertices)
+            for i, p in enumerate(parents):
+                if p >= 0:
+                    a, b = joints[p], joints[i]
+                    box = trimesh.creation.box(extents=[0.01 * body, 0.01 * body, np.linalg.norm(b - a)])
+                    vs.append(np.asarray(box.vertices) * 0.5 + (a + b) / 2)
+                    fs.append(np.asarray(box.faces) + off)
+                    off += len(box.vertices)
+            save_obj(path, np.concatenate(vs), np.concatenate(fs))
+            return
         vs, fs, off = [], [], 0
         for j, (v, f) in enumerate(ell):
             m = to_space @ xf[frame, j]

@@ -114,9 +114,29 @@ def test_bone_files_give_weights_and_scale_from_body_length(tmp_path):
 
 
 def test_real_skeleton_drawing_is_recognised(tmp_path, shared_data):
-    from pets_usd.importers.lab4d import read_bone_ellipsoids
+    from pets_usd.importers.lab4d import read_bone_ellipsoids, read_skeleton_drawing
 
-    assert read_bone_ellipsoids(shared_data / "lab4d-cat" / "cat-pikachu-0-bone.obj", 25) is None
+    real = shared_data / "lab4d-cat" / "cat-pikachu-0-bone.obj"
+    assert read_bone_ellipsoids(real, 25) is None
+    joints = read_skeleton_drawing(real, 25)
+    assert joints is not None and joints.shape == (25, 3)
+    # left and right limbs of Lab4D's learned skeleton have the same lengths
+    from pets_usd.species.quad import QUAD_PARENTS, QUAD_SYMMETRY
+
+    par = np.maximum(np.array(QUAD_PARENTS), 0)
+    lengths = np.linalg.norm(joints - joints[par], axis=1)
+    for a, b in QUAD_SYMMETRY:
+        assert lengths[a] == pytest.approx(lengths[b], rel=0.02)
+
+
+@pytest.mark.parametrize("layout", ["main", "ppr"])
+def test_skeleton_drawing_checks_the_recovered_skeleton(tmp_path, layout):
+    from pets_usd.importers.lab4d import convert_export
+
+    fx = write_lab4d_export(tmp_path / "e", layout, None, num_frames=3, max_vertices=600, bone_style="drawing")
+    r = convert_export(read_export(fx.folder))
+    assert r.weights_from == "skeleton"
+    assert r.drawing_error is not None and r.drawing_error < 1e-6
 
 
 def test_deterministic_layers(tmp_path):
