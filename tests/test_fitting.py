@@ -114,3 +114,19 @@ def test_fit_bone_lengths_stay_near_one():
     assert np.abs(result.bone_scales - 1).max() < 0.3
     for a, b in cat.skeleton.symmetry:  # one scale per left/right pair
         assert result.bone_scales[a] == result.bone_scales[b]
+
+
+def test_fit_is_deterministic(tmp_path):
+    from pets_usd.fitting import FitConfig, fit_frames
+    from pets_usd.species.template import default_cat
+
+    cat = default_cat()
+    so3, root = _known_motion(cat, num_frames=2)
+    folder = tmp_path / "f"
+    folder.mkdir()
+    for i, f in enumerate(_frames(cat, so3, root, n=300)):
+        np.save(folder / f"{i:03d}.npy", f)
+    cfg = FitConfig(model_points=200, data_points=300, steps_root=5, steps_coarse=10, steps_fine=10)
+    a, _ = fit_frames(folder, tmp_path / "a.usda", config=cfg)
+    b, _ = fit_frames(folder, tmp_path / "b.usda", config=cfg)
+    assert a.read_bytes() == b.read_bytes()

@@ -113,3 +113,16 @@ def test_rig_bad_input(tmp_path, capsys):
     err = capsys.readouterr().err
     assert str(flat) in err and "Traceback" not in err
     assert not (tmp_path / "o.usda").exists()
+
+
+def test_rig_is_deterministic(tmp_path):
+    import trimesh
+
+    from pets_usd.species.template import default_cat
+
+    cat = default_cat()
+    src = tmp_path / "cat.ply"
+    trimesh.Trimesh(cat.points, cat.faces, process=False).export(src)
+    a, _ = rig_mesh(src, tmp_path / "a.usda", RigConfig(resolution=48))
+    b, _ = rig_mesh(src, tmp_path / "b.usda", RigConfig(resolution=48))
+    assert a.read_bytes() == b.read_bytes()
