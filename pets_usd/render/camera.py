@@ -175,7 +175,7 @@ def frame_path(
     cfg = config or FramingConfig()
     lo, hi = np.asarray(bounds_min, float), np.asarray(bounds_max, float)
     centre = (lo + hi) / 2.0
-    radius = max(float(np.linalg.norm(hi - lo)) / 2.0, cfg.min_radius_m / meters_per_unit) * cfg.margin
+    radius = max(float(np.linalg.norm(hi - lo)) / 2.0, cfg.min_radius_m / meters_per_unit, 1e-6) * cfg.margin
     up = np.asarray(up, float) / np.linalg.norm(up)
     front = np.asarray(front, float) - np.dot(front, up) * up
     if np.linalg.norm(front) < 1e-8:

@@ -270,7 +270,8 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
 
     if isinstance(stage_path, Usd.Stage):
         stage = stage_path
-        source = stage.GetRootLayer().realPath or stage.GetRootLayer().identifier
+        layer = stage.GetRootLayer()
+        source = layer.realPath or ("render" if layer.anonymous else layer.identifier)
     else:
         stage = open_stage(stage_path)
         source = str(Path(stage_path).resolve())

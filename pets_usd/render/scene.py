@@ -9,6 +9,7 @@ camera) through ``mi.traverse`` + ``params.update()``; nothing is reloaded.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import warnings
 from dataclasses import dataclass, field
@@ -163,6 +164,8 @@ class StageScene:
         self.frame = StageFrame.from_stage(stage)
         self.up = self.frame.axis_matrix()[:3, :3] @ np.array([0.0, 1.0, 0.0])
         self.meshes = collect_meshes(stage, t0)
+        if not self.meshes:
+            warnings.warn(f"{stage.GetRootLayer().identifier}: no renderable geometry; the frames show only the background")
         self._positions_cache: dict[int, np.ndarray] = {}
         textures = TextureCache()
         surfaces: dict[str, object] = {}
@@ -244,8 +247,10 @@ class StageScene:
         if roots:
             ray_distance = self._ray_distance_fn(roots)
             points = subject_samples(self.meshes, roots, self.times)
-        cam = frame_path(lo, hi, front, self.up, aspect, self.frame.meters_per_unit, self.config.framing,
-                         ray_distance, points)
+        framing = self.config.framing
+        if not roots:  # the whole stage: frame its bounds as they are, no extra context
+            framing = dataclasses.replace(framing, min_radius_m=0.0)
+        cam = frame_path(lo, hi, front, self.up, aspect, self.frame.meters_per_unit, framing, ray_distance, points)
         cam.source = "auto"
         return cam
 

@@ -129,3 +129,18 @@ def test_scalar_and_llvm_agree_on_a_textured_card(tmp_path, tiny):
     a = read_image(render_stage(path, tmp_path / "s", tiny(spp=16, variant="scalar_rgb")).png[0])
     b = read_image(render_stage(path, tmp_path / "l", tiny(spp=16, variant="llvm_ad_rgb")).png[0])
     assert np.abs(a.mean(axis=(0, 1)) - b.mean(axis=(0, 1))).max() < 0.02
+
+
+def test_in_memory_stage_and_empty_stage(tmp_path, tiny):
+    from pxr import Usd, UsdGeom, UsdLux
+
+    stage = Usd.Stage.CreateInMemory()
+    UsdGeom.Sphere.Define(stage, "/Ball")
+    UsdLux.DomeLight.Define(stage, "/Sky")
+    res = render_stage(stage, tmp_path / "mem", tiny())
+    assert [p.name for p in res.png] == ["render.0000.png"]
+    img = read_image(res.png[0])
+    assert np.abs(img[12, 16] - img[0, 0]).mean() > 0.2  # the grey ball sits in the middle, before the white sky
+    empty = Usd.Stage.CreateInMemory()
+    with pytest.warns(UserWarning, match="no renderable geometry"):
+        render_stage(empty, tmp_path / "empty", tiny())
