@@ -26,7 +26,7 @@ def add_parser(sub, name, help_text):
 
 
 def run(args) -> int:
-    from pets_usd.cli import CLIError
+    from pets_usd.errors import PetsError as CLIError
     from pets_usd.synth.clip import ClipConfig
     from pets_usd.synth.corpus import CorpusConfig, build_corpus
 

@@ -88,7 +88,8 @@ def step_feet(
     total = rate.sum()
     k_steps = max(1, int(np.ceil(travel.sum() * gait.duty / (2 * gait.excursion * 0.85))))
     swing = 1.0 - gait.duty
-    phase_end = (k_steps - 1) + max(gait.offsets) + swing
+    lead = 0.05  # every paw is planted for a moment at the start
+    phase_end = lead + (k_steps - 1) + max(gait.offsets) + swing
     phase = np.cumsum(rate) / max(total, 1e-12) * phase_end if total > 0 else np.zeros(n)
     homes = ground_to_world(xz, yaw, home)  # [N, 4, 2]
     feet = np.zeros((n, 4, 3))
@@ -98,7 +99,7 @@ def step_feet(
         cur = np.asarray(start_feet[leg, [0, 2]], dtype=np.float64)
         feet[:, leg, 0], feet[:, leg, 2] = cur[0], cur[1]
         for k in range(k_steps):
-            lo = k + gait.offsets[leg]
+            lo = lead + k + gait.offsets[leg]
             td = lo + swing
             i_lo = int(np.searchsorted(phase, lo, side="left"))
             i_td = int(np.searchsorted(phase, td, side="left"))

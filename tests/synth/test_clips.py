@@ -1,0 +1,110 @@
+"""Physical checks on generated clips, with the full DQS-skinned template mesh."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pets_usd.motion import BEHAVIOURS, JUMP_BEHAVIOURS
+from pets_usd.synth.checks import make_probe, penetration_depth, skin, sole_heights
+from pets_usd.synth.surfaces import support_height
+
+G = 9.81
+
+
+def _all_clips(generated_clips, jump_clip):
+    return list(generated_clips) + [jump_clip]
+
+
+@pytest.fixture(scope="module")
+def skinned(cat, rig, generated_clips, jump_clip):
+    """(room, clip, full-mesh vertices [T, V, 3], probe over all vertices) per clip."""
+    probe = make_probe(cat, rig.legs, stride=1)
+    return [(room, clip, skin(cat, clip.motion, probe), probe) for room, clip in _all_clips(generated_clips, jump_clip)]
+
+
+def test_clip_lengths_and_labels(generated_clips):
+    for _, clip in generated_clips:
+        m = clip.motion
+        assert 6 * 30 <= m.num_frames <= 10 * 30 + 1
+        assert set(m.labels) <= set(BEHAVIOURS)
+        assert len(set(m.labels)) >= 2  # clips mix behaviours
+
+
+def test_stance_paws_on_support_surface(skinned):
+    worst = 0.0
+    for room, clip, verts, probe in skinned:
+        soles = sole_heights(verts, probe)
+        k = clip.keys
+        stance = k.contact & np.isfinite(k.support)[:, None]
+        assert stance.any()
+        err = np.abs(soles - k.support[:, None])[stance]
+        worst = max(worst, err.max())
+        # the support height is that of a real surface under the paw
+        for leg in range(4):
+            f = stance[:, leg]
+            h = support_height(room, k.feet[f, leg][:, [0, 2]], below=k.support[f] + 0.001)
+            assert np.abs(h - k.support[f]).max() < 1e-6
+    assert worst <= 0.01, worst
+
+
+def test_no_part_inside_furniture(skinned):
+    for room, clip, verts, probe in skinned:
+        depth = penetration_depth(verts, room.boxes())
+        assert depth.max() <= 0.01, (depth.max(), int(depth.argmax()), clip.motion.labels[int(depth.argmax())])
+
+
+def test_jumps_start_and_end_on_surfaces(jump_clip, skinned):
+    room, clip = jump_clip
+    verts, probe = skinned[-1][2], skinned[-1][3]
+    labels = np.array(clip.motion.labels)
+    jump = np.isin(labels, JUMP_BEHAVIOURS)
+    starts = np.flatnonzero(jump & ~np.r_[False, jump[:-1]])
+    ends = np.flatnonzero(jump & ~np.r_[jump[1:], False])
+    assert len(starts) == 2 and {labels[starts[0]], labels[starts[1]]} == set(JUMP_BEHAVIOURS)
+    soles = sole_heights(verts, probe)
+    heights = []
+    for a, b in zip(starts, ends):
+        for f in (a, b):
+            xz = clip.keys.feet[f][:, [0, 2]]
+            surf = support_height(room, xz, below=soles[f] + 0.005)
+            assert clip.keys.contact[f].all()
+            assert np.abs(soles[f] - surf).max() <= 0.01
+        heights.append(soles[b].mean() - soles[a].mean())
+        assert np.isnan(clip.keys.support[a:b]).any()  # really airborne in between
+    assert heights[0] > 0.2 and heights[1] < -0.2  # up onto furniture, then down
+
+
+def test_cat_like_speeds_and_accelerations(generated_clips, jump_clip):
+    for _, clip in _all_clips(generated_clips, jump_clip):
+        m = clip.motion
+        p = m.root_translation
+        v = np.diff(p, axis=0) * m.fps
+        a = np.diff(p, 2, axis=0) * m.fps**2
+        labels = np.array(m.labels)
+        jump = np.isin(labels, JUMP_BEHAVIOURS)
+        ground_v = ~(jump[1:] | jump[:-1])
+        ground_a = ~(jump[2:] | jump[1:-1] | jump[:-2])
+        hv = np.linalg.norm(v[:, [0, 2]], axis=-1)
+        assert hv[ground_v].max() <= 2.0  # trot tops out below 2 m/s
+        walk = (labels[1:] == "walk") & ground_v
+        if walk.any():
+            assert hv[walk].max() <= 1.0
+        trot = (labels[1:] == "trot") & ground_v
+        if trot.any():
+            assert hv[trot].max() <= 2.0
+        assert np.linalg.norm(a[ground_a][:, [0, 2]], axis=-1).max() <= 4.0
+        assert np.linalg.norm(a[ground_a], axis=-1).max() <= 1.5 * G
+        if jump.any():
+            assert np.linalg.norm(a[~ground_a], axis=-1).max() <= 12 * G  # push-off and landing
+
+
+def test_same_seed_same_clip(cat, rig):
+    from pets_usd.synth.clip import make_clip
+    from pets_usd.synth.rooms import generate_room
+
+    room = generate_room(np.random.default_rng(4))
+    a = make_clip(room, cat, np.random.default_rng(7), rig=rig)
+    b = make_clip(room, cat, np.random.default_rng(7), rig=rig)
+    assert a.motion.labels == b.motion.labels
+    assert np.array_equal(a.motion.root, b.motion.root) and np.array_equal(a.motion.so3, b.motion.so3)

@@ -1,0 +1,97 @@
+"""The corpus folder: layout, valid layers, byte-identical rebuilds, labels, the synth command."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pets_usd.synth.corpus import CorpusConfig, build_corpus
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("corpus") / "a"
+    build_corpus(out, CorpusConfig(scenes=2, clips_per_scene=1, seed=5), workers=1)
+    return out
+
+
+def _files(folder):
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_layout(tiny):
+    files = set(_files(tiny))
+    assert {"cat.usda", "corpus.json", "scenes/room_0000.usda", "scenes/room_0001.usda",
+            "anims/room_0000_clip_00.usda", "anims/room_0001_clip_00.usda",
+            "shots/room_0000_clip_00.usda", "shots/room_0001_clip_00.usda"} == files
+    manifest = json.loads((tiny / "corpus.json").read_text())
+    assert manifest["config"]["seed"] == 5 and len(manifest["scenes"]) == 2
+
+
+def test_every_layer_validates(tiny):
+    from pets_usd.usd.validate import validate_layer
+
+    for path in sorted(tiny.rglob("*.usda")):
+        assert validate_layer(path) == [], path
+
+
+def test_shot_composes_room_cat_and_labelled_motion(tiny):
+    from pxr import Usd, UsdGeom
+
+    from pets_usd.usd.animation import read_animation
+    from pets_usd.usd.schema import read_provenance
+
+    shot = tiny / "shots" / "room_0000_clip_00.usda"
+    stage = Usd.Stage.Open(str(shot))
+    assert stage.GetPrimAtPath("/Shot/Scene/Furniture")
+    assert stage.GetPrimAtPath("/Shot/Cat/Skel")
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y
+    m = read_animation(stage, prim_path="/Shot/Cat")
+    assert len(set(m.labels)) >= 2 and m.num_frames >= 180
+    manifest = json.loads((tiny / "corpus.json").read_text())
+    counts = manifest["scenes"][0]["clips"][0]["labels"]
+    assert {k: m.labels.count(k) for k in set(m.labels)} == counts
+    # the animation layer holds only overs, apart from its SkelAnimation
+    from pxr import Sdf
+
+    layer = Sdf.Layer.FindOrOpen(str(tiny / "anims" / "room_0000_clip_00.usda"))
+    specs = []
+    layer.Traverse("/", lambda p: specs.append(layer.GetPrimAtPath(p)) if p.IsPrimPath() else None)
+    assert all(s.specifier == Sdf.SpecifierOver or s.typeName == "SkelAnimation" for s in specs)
+    prims = [p for p in stage.Traverse() if p.GetTypeName() == "SkelAnimation"]
+    prov = read_provenance(prims[0])
+    assert prov.model_id == "procedural" and prov.seed == 5
+
+
+def test_same_seed_identical_files_whatever_workers(tiny, tmp_path):
+    build_corpus(tmp_path / "b", CorpusConfig(scenes=2, clips_per_scene=1, seed=5), workers=2)
+    assert _files(tiny) == _files(tmp_path / "b")
+
+
+def test_other_seed_differs(tiny, tmp_path):
+    build_corpus(tmp_path / "c", CorpusConfig(scenes=1, clips_per_scene=1, seed=6), workers=1)
+    assert (tmp_path / "c" / "scenes" / "room_0000.usda").read_bytes() != (tiny / "scenes" / "room_0000.usda").read_bytes()
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "pets_usd.cli", *args], capture_output=True, text=True)
+
+
+def test_cli_help_describes_every_option():
+    r = _cli("synth", "--help")
+    assert r.returncode == 0
+    for opt in ("--output", "--scenes", "--clips-per-scene", "--seed", "--workers", "--force", "--fps",
+                "--min-seconds", "--max-seconds", "--no-progress"):
+        assert opt in r.stdout
+
+
+def test_cli_refuses_existing_corpus_and_bad_arguments(tiny):
+    r = _cli("synth", "-o", str(tiny), "--scenes", "1", "--clips-per-scene", "1")
+    assert r.returncode == 2
+    assert "already exists" in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    r = _cli("synth", "-o", str(tiny / "x"), "--scenes", "0")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
