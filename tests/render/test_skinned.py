@@ -92,3 +92,28 @@ def test_real_usd_wg_assets_render(shared_data, tmp_path, tiny, name):
     background = np.median(a.reshape(-1, 3), axis=0)
     assert (np.abs(a - background).max(axis=2) > 0.05).sum() > 10
     assert np.abs(a - b).mean() > 0.002  # the animation moves the mesh
+
+
+def test_shot_motion_variant_selection(cat_shot, tmp_path, tiny):
+    from pets_usd.errors import InputError
+
+    res = render_stage(cat_shot, tmp_path / "walk", tiny(frames=(0, 0), variant_selections={"motion": "walk"}))
+    assert len(res.png) == 1
+    with pytest.raises(InputError, match="no variant 'run'"):
+        render_stage(cat_shot, tmp_path / "run", tiny(frames=(0, 0), variant_selections={"motion": "run"}))
+
+
+def test_coat_presets_colour_the_cat(cat_shot, tmp_path, tiny):
+    """Session-layer textures through RenderSettings.textures: an orange tabby is redder than a black cat."""
+    means = {}
+    for preset in ("orange_tabby", "black"):
+        res = render_stage(cat_shot, tmp_path / preset, tiny(width=64, height=48, spp=4, frames=(0, 0),
+                                                           auto_camera=True, textures={"/Shot/Cat/Looks/Coat": preset}))
+        img = read_image(res.png[0])[..., :3]
+        background = np.median(img.reshape(-1, 3), axis=0)
+        cat = np.abs(img - background).max(axis=2) > 0.08
+        assert cat.sum() > 20, preset
+        means[preset] = img[cat].mean(axis=0)
+        assert (tmp_path / preset / "textures" / f"{preset}.png").is_file()
+    assert means["orange_tabby"][0] - means["orange_tabby"][2] > 0.15
+    assert means["black"].mean() < 0.6 * means["orange_tabby"].mean()
