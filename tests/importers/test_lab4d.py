@@ -215,3 +215,30 @@ def test_missing_and_mismatched_files(tmp_path, capsys):
     (fx.folder / "cat.obj").unlink()
     with pytest.raises(InputError, match="rest mesh"):
         read_export(fx.folder)
+
+
+def test_camera_projects_like_the_intrinsics(tmp_path):
+    from pxr import Gf, Usd, UsdGeom
+
+    from pets_usd.species.quad import QUAD_PARENTS
+
+    fx = write_lab4d_export(tmp_path / "e", "ppr", None, num_frames=3, max_vertices=300)
+    out = import_lab4d(fx.folder, tmp_path / "usd", Lab4DImportConfig(world_scale=fx.scale))
+    stage = Usd.Stage.Open(str(out["shot"]))
+    cam_prim = stage.GetPrimAtPath("/Shot/Camera")
+    joints_obj = fk(fx.rest, QUAD_PARENTS, fx.so3)[..., :3, 3]
+    world = _world_points(fx, joints_obj)  # USD world metres
+    fxy, cxy = np.array([500.0, 510.0]), np.array([320.0, 240.0])  # the fixture's intrinsics, 640 x 480
+    for f in range(3):
+        # what the export says: pixel = K (field2cam_fg @ p_obj)
+        cam_pts = joints_obj[f] @ fx.field2cam_fg[f, :3, :3].T + fx.field2cam_fg[f, :3, 3]
+        want = cam_pts[:, :2] / cam_pts[:, 2:] * fxy + cxy
+        gf_cam = UsdGeom.Camera(cam_prim).GetCamera(f)
+        view = gf_cam.frustum.ComputeViewMatrix()
+        proj = gf_cam.frustum.ComputeProjectionMatrix()
+        m = np.array(view * proj)
+        h = np.c_[world[f], np.ones(len(world[f]))] @ m
+        ndc = h[:, :2] / h[:, 3:]
+        got = np.stack([(ndc[:, 0] + 1) / 2 * 640, (1 - ndc[:, 1]) / 2 * 480], 1)
+        assert np.abs(got - want).max() < 0.05, np.abs(got - want).max()  # pixels
+    del Gf
