@@ -12,7 +12,7 @@ def add_parser(sub, name, help_text):
     p.add_argument("-o", "--output", required=True, help="output animation layer (.usda/.usdc)")
     p.add_argument("--asset", default=None, help="the cat asset to fit (default: the default cat template)")
     p.add_argument("--up", choices=["y", "z", "-y", "-z"], default="y",
-                   help="up axis of the frames (default y; -y for Lab4D's OpenCV camera space)")
+                   help="up axis of the frames (default y; write --up=-y for Lab4D's OpenCV camera space)")
     p.add_argument("--units", choices=["m", "cm", "mm", "in", "ft"], default="m", help="units of the frames (default m)")
     p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
     p.add_argument("--bone-lengths", action="store_true", help="also fit bone-length scales (left/right shared)")

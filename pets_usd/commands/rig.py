@@ -10,7 +10,7 @@ def add_parser(sub, name, help_text):
     p.add_argument("mesh", help="the cat mesh (.obj/.ply/.glb/.gltf/.stl), closed (watertight)")
     p.add_argument("-o", "--output", required=True, help="output cat asset (.usda/.usdc)")
     p.add_argument("--up", choices=["y", "z", "-y", "-z"], default="y",
-                   help="the mesh's up axis (default y; -y for Lab4D's y-down object space)")
+                   help="the mesh's up axis (default y; write --up=-y for Lab4D's y-down object space)")
     p.add_argument("--forward", choices=["+x", "-x", "+y", "-y", "+z", "-z"], default=None,
                    help="the direction the cat faces in the mesh's axes (default: found from the mesh)")
     p.add_argument("--units", choices=["m", "cm", "mm", "in", "ft"], default=None,

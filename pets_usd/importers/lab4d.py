@@ -723,16 +723,16 @@ def import_lab4d(export_dir: str | os.PathLike, out_dir: str | os.PathLike, conf
     config = config or Lab4DImportConfig()
     out_dir = Path(out_dir)
     exp = read_export(export_dir)  # checks everything before any progress is shown
-    steps = tqdm(total=6, desc="import lab4d", disable=not progress, unit="step")
-    result = convert_export(exp, config)
-    steps.update()
     paths = {"cat": out_dir / "cat.usda", "anim": out_dir / "anim.usda", "shot": out_dir / "shot.usda"}
     if exp.bg_mesh is not None:
         paths["scene"] = out_dir / "scene.usda"
-    if result.camera is not None:
+    if exp.field2cam_bg is not None or exp.intrinsics is not None:
         paths["camera"] = out_dir / "camera.usda"
-    for p in paths.values():
+    for p in paths.values():  # refuse before any work
         check_writable(p, force)
+    steps = tqdm(total=6, desc="import lab4d", disable=not progress, unit="step")
+    steps.update()
+    result = convert_export(exp, config)
     steps.update()
     scene_meshes = None
     if exp.bg_mesh is not None:
