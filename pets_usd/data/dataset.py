@@ -55,7 +55,7 @@ class DataConfig:
         n_bg: background points.
         n_limb: limb points.
         stride: frames between the starts of consecutive windows of one clip (default T // 2).
-        augment: random yaw + translation of motion and scene together (training split only).
+        augment: random yaw + translation of motion and scene together (never on the "val" split).
         cache_dir: folder for the on-disk cache (None: no cache).
         radius: background triangles within this horizontal distance of the start are sampled (metres).
         val_fraction: fraction of scenes held out for ``split="val"``.
@@ -262,7 +262,7 @@ class ClipDataset:
     def __getitem__(self, index: int) -> dict:
         if not 0 <= index < len(self.windows):
             raise IndexError(index)
-        augment = self.config.augment and self.split == "train"
+        augment = self.config.augment and self.split != "val"
         if augment:
             draw = self._draws.get(index, 0)
             self._draws[index] = draw + 1

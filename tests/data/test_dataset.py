@@ -1,0 +1,141 @@
+"""ClipDataset: the batch contract, scene-held-out splits, the cache, augmentation invariance, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from pets_usd.data import ClipDataset, DataConfig
+from pets_usd.errors import InputError
+from pets_usd.geometry.rotations import yaw_of
+from pets_usd.geometry.se3 import rigid_from_9d
+from pets_usd.motion import BEHAVIOURS
+
+T = 32
+
+
+@pytest.fixture(scope="module")
+def ds(corpus):
+    return ClipDataset(corpus, DataConfig(T=T, n_bg=512, n_limb=64, augment=False), split="all")
+
+
+def test_batch_contract(ds):
+    assert len(ds) > 10
+    x = ds[0]
+    shapes = {"p_bg": (512, 3), "p_limb": (64, 3), "d_fg": (1,), "g": (T + 1, 4, 4), "dg": (T, 9),
+              "a": (T + 1, 25, 3), "jump": (T + 1,), "labels": (T + 1,)}
+    dtypes = {"jump": torch.bool, "labels": torch.int64}
+    for k, shape in shapes.items():
+        assert tuple(x[k].shape) == shape, k
+        assert x[k].dtype == dtypes.get(k, torch.float32), k
+        if x[k].is_floating_point():
+            assert torch.isfinite(x[k]).all()
+
+
+def test_start_frame_and_relative_steps(ds):
+    for i in range(0, len(ds), 5):
+        x = ds[i]
+        g = x["g"].double().numpy()
+        assert np.abs(g[0, :3, 3]).max() < 1e-5  # G_0: zero translation
+        assert abs(float(yaw_of(g[0, :3, :3]))) < 1e-5  # and zero yaw
+        step = rigid_from_9d(x["dg"].double().numpy())
+        assert np.abs(g[:-1] @ step - g[1:]).max() < 1e-4  # G_t = G_{t-1} dG_t
+        assert x["d_fg"].item() > 0.05  # the body centre is above the surface it stands on
+        labels = x["labels"].numpy()
+        assert labels.min() >= 0 and labels.max() < len(BEHAVIOURS)
+        jump = np.isin(labels, [BEHAVIOURS.index("jump_up"), BEHAVIOURS.index("jump_down")])
+        assert np.array_equal(jump, x["jump"].numpy())
+
+
+def test_values_match_the_usd_shot(ds):
+    from pets_usd.usd.animation import read_animation
+
+    clip, start = ds.window(3)
+    m = read_animation(clip.shot)
+    x = ds[3]
+    assert np.allclose(x["a"].numpy(), m.so3[start : start + T + 1], atol=1e-5)
+    rel = np.linalg.inv(m.root[start]) @ m.root[start + T]
+    g = x["g"].double().numpy()
+    assert np.allclose(np.linalg.inv(g[0]) @ g[-1], rel, atol=1e-4)
+    assert [BEHAVIOURS[i] for i in x["labels"].tolist()] == m.labels[start : start + T + 1]
+
+
+def test_background_points_near_start_in_start_frame(ds):
+    x = ds[0]
+    p = x["p_bg"].numpy()
+    assert np.linalg.norm(p[:, [0, 2]], axis=1).max() < 3.0 + 2.5  # triangles within 3 m (plus their size)
+    assert (np.abs(p[:, 1]) < 0.06).mean() > 0.2  # much of it is the support plane (the root sits a crouch below it)
+    limb = x["p_limb"].numpy()
+    assert limb[:, 1].max() < 0.2  # legs and paws of the rest mesh
+
+
+def test_split_holds_out_whole_scenes(corpus):
+    cfg = DataConfig(T=T, n_bg=64, n_limb=16, val_fraction=0.34)
+    train, val = ClipDataset(corpus, cfg, "train"), ClipDataset(corpus, cfg, "val")
+    every = ClipDataset(corpus, cfg, "all")
+    tr = {c.scene_id for c in train.clips}
+    va = {c.scene_id for c in val.clips}
+    assert tr and va and not (tr & va)
+    assert len(train) + len(val) == len(every)
+    assert {c.scene_id for c in ClipDataset(corpus, cfg, "val").clips} == va  # deterministic
+
+
+def test_cache_gives_identical_samples(corpus, tmp_path):
+    cfg = DataConfig(T=T, n_bg=256, n_limb=32, augment=False, cache_dir=tmp_path)
+    cold = ClipDataset(corpus, cfg, "all")
+    assert cold.cache_hits == 0
+    warm = ClipDataset(corpus, cfg, "all")
+    assert warm.cache_hits == 6
+    assert len(cold) == len(warm)
+    for i in (0, len(cold) - 1):
+        a, b = cold[i], warm[i]
+        for k in a:
+            assert torch.equal(a[k], b[k]), k
+    assert all(p.suffix == ".safetensors" for p in tmp_path.iterdir())
+
+
+def test_augmentation_moves_the_world_but_changes_nothing_in_the_start_frame(corpus):
+    from pets_usd.data.augment import random_yaw_translation
+
+    ds = ClipDataset(corpus, DataConfig(T=T, n_bg=256, n_limb=32, augment=True), "all")
+    xf = random_yaw_translation(np.random.default_rng(3))
+    assert abs(float(yaw_of(xf[:3, :3]))) > 0.1 and np.abs(xf[:3, 3]).max() > 0.1
+    plain = ds.sample(2, np.random.default_rng(9), augment=False)
+    moved = ds.sample(2, np.random.default_rng(9), augment=False, transform=xf)
+    for k in plain:
+        assert torch.allclose(plain[k].double(), moved[k].double(), atol=2e-4), k
+    # __getitem__ with augmentation draws new background points each time, same motion tensors
+    a, b = ds[2], ds[2]
+    assert not torch.equal(a["p_bg"], b["p_bg"])
+    for k in ("g", "dg", "a", "labels", "jump", "p_limb"):
+        assert torch.allclose(a[k].double(), b[k].double(), atol=2e-4), k
+
+
+def test_dataloader_batches(ds):
+    loader = torch.utils.data.DataLoader(ds, batch_size=4, shuffle=False)
+    batch = next(iter(loader))
+    assert batch["g"].shape == (4, T + 1, 4, 4) and batch["p_bg"].shape == (4, 512, 3)
+
+
+def test_bad_input(tmp_path):
+    with pytest.raises(InputError, match="no USD shots"):
+        ClipDataset(tmp_path)
+    with pytest.raises(InputError, match="not a folder"):
+        ClipDataset(tmp_path / "missing")
+    from pxr import Usd, UsdGeom
+
+    stage = Usd.Stage.CreateNew(str(tmp_path / "empty.usda"))
+    UsdGeom.Xform.Define(stage, "/World")
+    stage.GetRootLayer().Save()
+    with pytest.raises(InputError, match="empty.usda: no pet"):
+        ClipDataset(tmp_path)
+    (tmp_path / "empty.usda").write_text("#usda 1.0\nthis is not usd\n")
+    with pytest.raises(InputError, match="empty.usda"):
+        ClipDataset(tmp_path)
+
+
+def test_short_clips_are_skipped_with_a_warning(corpus):
+    with pytest.warns(UserWarning, match="fewer than"):
+        ds = ClipDataset(corpus, DataConfig(T=400, n_bg=16, n_limb=8), "all")
+    assert len(ds) == 0
