@@ -10,9 +10,11 @@ texturer plugs in by implementing :class:`Texturer` and passing it as
 ``texturer=``.
 
 Coat presets follow the cat template's cylindrical UVs (``u`` around the body
-axis with the seam under the belly, ``v`` from tail tip to nose): tabby stripes
-are bands across ``v`` that wrap around the body, the back (``u = 0.5``) is
-darker and the belly lighter. Surface presets are tileable (wrap ``repeat``).
+axis, ``v`` from tail tip to nose; as ``cylindrical_uvs`` computes them, ``u = 0``
+and ``1`` meet along the spine and ``u = 0.5`` runs under the belly): tabby
+stripes are bands across ``v`` that wrap around the body, the back is darker
+and the belly and legs lighter. Every pattern is periodic in ``u`` and ``v``, so
+the seam along the spine does not show. Surface presets tile (wrap ``repeat``).
 """
 
 from __future__ import annotations
@@ -118,10 +120,15 @@ def _smoothstep(e0, e1, x):
     return t * t * (3 - 2 * t)
 
 
+def back_weight(u: np.ndarray) -> np.ndarray:
+    """1 along the spine (u = 0 or 1), 0 under the belly (u = 0.5): the template's cylindrical UVs."""
+    return np.cos(2 * np.pi * u) * 0.5 + 0.5
+
+
 def _coat(res, rng, base, dark, belly, stripes: bool, stripe_count=14.0):
     u, v = _grid(res)
     fur = _fbm(res, rng, 48.0, 3)
-    back = np.cos(2 * np.pi * (u - 0.5)) * 0.5 + 0.5  # 1 on the back, 0 on the belly
+    back = back_weight(u)
     col = _mix(belly, base, _smoothstep(0.15, 0.55, back))
     if stripes:
         warp = (_noise(res, rng, 3.0) - 0.5) * 0.12 + 0.04 * np.sin(2 * np.pi * u * 2)
@@ -139,7 +146,7 @@ def _calico(res, rng):
     col = _coat(res, rng, white, white, white, stripes=False)
     patches_a = _noise(res, rng, 5.0)
     patches_b = _noise(res, rng, 5.0)
-    back = np.cos(2 * np.pi * (u - 0.5)) * 0.5 + 0.5
+    back = back_weight(u)
     orange = _smoothstep(0.55, 0.6, patches_a) * _smoothstep(0.2, 0.5, back)
     black = _smoothstep(0.6, 0.65, patches_b) * _smoothstep(0.25, 0.5, back)
     col = _mix(col, np.array([0.86, 0.52, 0.2]), orange)

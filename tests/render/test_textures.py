@@ -89,3 +89,20 @@ def test_unknown_preset_and_bad_target(tmp_path):
         apply_texture_preset(stage, "/World/Nope", "tile", tmp_path / "tex")
     with pytest.raises(PetsError, match="neither a Material nor a Mesh"):
         apply_texture_preset(stage, "/World/Dome", "tile", tmp_path / "tex")
+
+
+def test_coat_back_and_belly_follow_the_template_uvs():
+    """Sample the coat at the real template's UVs: the spine is the dark, striped part, the belly pale."""
+    from pets_usd.species.template import default_cat
+
+    cat = default_cat()
+    p, uv = cat.points, cat.uvs
+    body = np.abs(p[:, 2] - np.median(p[:, 2])) < 0.06
+    spine = body & (p[:, 1] > np.percentile(p[body, 1], 95))
+    belly = body & (p[:, 1] < np.percentile(p[body, 1], 25)) & (np.abs(p[:, 0]) < 0.02)
+    res = 256
+    img = ProceduralTexturer().texture(TextureRequest("orange_tabby", resolution=res)).diffuse
+    col = np.clip((uv[:, 0] * res).astype(int), 0, res - 1)
+    row = np.clip(((1 - uv[:, 1]) * res).astype(int), 0, res - 1)  # row 0 is t = 1
+    lum = img[row, col].mean(axis=1)
+    assert lum[spine].mean() < lum[belly].mean() - 0.15
