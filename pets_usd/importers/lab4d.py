@@ -732,7 +732,11 @@ def import_lab4d(export_dir: str | os.PathLike, out_dir: str | os.PathLike, conf
         check_writable(p, force)
     steps = tqdm(total=6, desc="import lab4d", disable=not progress, unit="step")
     steps.update()
-    result = convert_export(exp, config)
+    try:
+        result = convert_export(exp, config)
+    except BaseException:
+        steps.close()
+        raise
     steps.update()
     scene_meshes = None
     if exp.bg_mesh is not None:
