@@ -117,3 +117,21 @@ def test_coat_presets_colour_the_cat(cat_shot, tmp_path, tiny):
         assert (tmp_path / preset / "textures" / f"{preset}.png").is_file()
     assert means["orange_tabby"][0] - means["orange_tabby"][2] > 0.15
     assert means["black"].mean() < 0.6 * means["orange_tabby"].mean()
+
+
+def test_scene_is_built_once_and_updated_in_place(tmp_path):
+    from pets_usd.render.scene import SceneConfig, StageScene
+    from pets_usd.render.variant import activate_variant
+
+    path = stages.skinned_strip_stage(tmp_path / "strip.usda")
+    mi = activate_variant("auto")
+    scene = StageScene(Usd.Stage.Open(str(path)), SceneConfig(16, 12, 1), [0.0, 1.0, 2.0], mi)
+    assert [m.path for m in scene.dynamic] == ["/World/Strip/Geom"]  # the static floor is not touched per frame
+    key = f"{scene.dynamic[0].name}.vertex_positions"
+    built = scene.scene
+    before = np.array(scene.params[key])
+    scene.set_time(2.0)
+    assert scene.scene is built
+    after = np.array(scene.params[key])
+    assert np.abs(after - before).max() > 0.5
+    np.testing.assert_allclose(after.reshape(-1, 3), scene.dynamic[0].world_positions(2.0), atol=1e-5)
