@@ -127,11 +127,14 @@ def load_frame_points(path: Path) -> np.ndarray:
     return pts
 
 
-def load_frames(source: str | os.PathLike, up: str = "y", units: str = "m") -> list[np.ndarray]:
-    """Per-frame points [N_t, 3] in the canonical frame (Y-up, metres)."""
+def load_frames(source: str | os.PathLike, up: str = "y", units: str = "m", scale: float | None = None) -> list[np.ndarray]:
+    """Per-frame points [N_t, 3] in the canonical frame (Y-up, metres).
+
+    ``scale`` (metres per file unit, e.g. a Lab4D import's world scale) overrides ``units``.
+    """
     from pets_usd.importers.conventions import unit_scale, up_axis_matrix
 
-    r = up_axis_matrix(up)[:3, :3] * unit_scale(units)
+    r = up_axis_matrix(up)[:3, :3] * (scale if scale is not None else unit_scale(units))
     return [load_frame_points(p) @ r.T for p in frame_paths(source)]
 
 
@@ -308,7 +311,7 @@ def fit_motion(frames: list[np.ndarray], template, config: FitConfig | None = No
 
 def fit_frames(source: str | os.PathLike, out: str | os.PathLike, asset: str | os.PathLike | None = None,
                config: FitConfig | None = None, up: str = "y", units: str = "m", force: bool = False,
-               progress: bool = False) -> tuple[Path, FitResult]:
+               progress: bool = False, scale: float | None = None) -> tuple[Path, FitResult]:
     """Fit the template to per-frame files and write an animation layer (``pets-usd fit``).
 
     The layer composes onto ``asset`` (default: the default cat's ``/Cat``).
@@ -320,7 +323,7 @@ def fit_frames(source: str | os.PathLike, out: str | os.PathLike, asset: str | o
     from pets_usd.usd.schema import Provenance
 
     check_writable(out, force)
-    frames = load_frames(source, up, units)
+    frames = load_frames(source, up, units, scale)
     if asset is not None:
         from pets_usd.usd.asset import open_stage, read_cat_asset
 

@@ -130,3 +130,34 @@ def test_fit_is_deterministic(tmp_path):
     a, _ = fit_frames(folder, tmp_path / "a.usda", config=cfg)
     b, _ = fit_frames(folder, tmp_path / "b.usda", config=cfg)
     assert a.read_bytes() == b.read_bytes()
+
+
+def test_fit_lab4d_main_frame_meshes(tmp_path):
+    """Lab4D ``main`` per-frame meshes (camera space) -> motion on the imported asset."""
+    import sys
+    from pathlib import Path
+
+    import torch
+
+    sys.path.insert(0, str(Path(__file__).parent / "importers"))
+    from lab4d_fixtures import CV, fk, write_lab4d_export
+
+    from pets_usd.fitting import FitConfig, fit_frames
+    from pets_usd.importers.lab4d import Lab4DImportConfig, import_lab4d
+    from pets_usd.species.quad import QUAD_PARENTS, quad_from_rest
+    from pets_usd.usd.asset import read_cat_asset
+
+    torch.set_num_threads(1)
+    fx = write_lab4d_export(tmp_path / "export", "main", None, num_frames=4, max_vertices=2500)
+    out = import_lab4d(fx.folder, tmp_path / "usd", Lab4DImportConfig(world_scale=fx.scale))
+    anim, result = fit_frames(str(fx.folder / "cat-[0-9][0-9][0-9][0-9][0-9].obj"), tmp_path / "fit.usda", out["cat"],
+                              FitConfig(model_points=500, data_points=1000, steps_root=40, steps_coarse=60,
+                                        steps_fine=60, keyframe_step=2), up="-y", scale=fx.scale)
+    cat = read_cat_asset(out["cat"])
+    got = result.motion.joint_positions(cat.skeleton)
+    # truth: the export's joints in its (camera) world, OpenCV axes -> Y-up metres
+    ref = fk(fx.rest, QUAD_PARENTS, fx.so3)[..., :3, 3]
+    ref = (np.einsum("tab,tnb->tna", fx.object_to_world[:, :3, :3], ref) + fx.object_to_world[:, None, :3, 3]) @ CV.T * fx.scale
+    body = quad_from_rest(fx.rest).body_length * fx.scale
+    err = np.linalg.norm(got - ref, axis=-1).mean() / body
+    assert err < 0.03, err  # measured ~0.013

@@ -14,6 +14,8 @@ def add_parser(sub, name, help_text):
     p.add_argument("--up", choices=["y", "z", "-y", "-z"], default="y",
                    help="up axis of the frames (default y; write --up=-y for Lab4D's OpenCV camera space)")
     p.add_argument("--units", choices=["m", "cm", "mm", "in", "ft"], default="m", help="units of the frames (default m)")
+    p.add_argument("--scale", type=float, default=None,
+                   help="metres per unit of the frames (e.g. a Lab4D export's world scale); overrides --units")
     p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
     p.add_argument("--bone-lengths", action="store_true", help="also fit bone-length scales (left/right shared)")
     p.add_argument("--model-points", type=int, default=600, help="template vertices used by the fit (default 600)")
@@ -33,12 +35,14 @@ def run(args) -> int:
                         ("--keyframe-step", args.keyframe_step), ("--steps", args.steps)):
         if value < 1:
             raise CLIError(f"{flag} {value}: expected a positive number")
+    if args.scale is not None and not args.scale > 0:
+        raise CLIError(f"--scale {args.scale}: expected a positive number")
     if not args.fps > 0:
         raise CLIError(f"--fps {args.fps}: expected a positive number")
     config = FitConfig(fps=args.fps, model_points=args.model_points, data_points=args.data_points,
                        keyframe_step=args.keyframe_step, steps_coarse=args.steps, steps_fine=args.steps,
                        fit_bone_lengths=args.bone_lengths, seed=args.seed)
     path, result = fit_frames(args.frames, args.output, args.asset, config, up=args.up, units=args.units,
-                              force=args.force, progress=True)
+                              force=args.force, progress=True, scale=args.scale)
     print(f"wrote {path} ({result.motion.num_frames} frames, mean Chamfer {result.chamfer.mean() * 1000:.1f} mm)")
     return 0
