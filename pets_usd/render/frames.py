@@ -101,6 +101,15 @@ class RenderSettings:
             raise ValueError(f"spp must be >= 1, not {self.spp}")
         if self.step <= 0:
             raise ValueError(f"frame step must be positive, not {self.step}")
+        from pets_usd.render.colour import WORKING_SPACES
+        from pets_usd.render.variant import VARIANTS
+
+        if self.working_space not in WORKING_SPACES:
+            raise ValueError(f"unknown working space {self.working_space!r} (choose from {', '.join(WORKING_SPACES)})")
+        if self.variant not in VARIANTS:
+            raise ValueError(f"unknown Mitsuba variant {self.variant!r} (choose from {', '.join(VARIANTS)})")
+        if self.max_depth < 1:
+            raise ValueError(f"max_depth must be >= 1, not {self.max_depth}")
 
 
 @dataclass
@@ -228,6 +237,11 @@ def apply_variant_selections(stage: Usd.Stage, selections: dict[str, str]) -> li
     return changed
 
 
+def _world_to_camera(to_world: np.ndarray) -> tuple:
+    """EXR's worldToCamera (row-vector convention, camera looking down its -Z like USD's), 16 floats."""
+    return tuple(float(x) for x in np.linalg.inv(to_world).T.reshape(-1))
+
+
 def _frame_label(t: float) -> str:
     return str(int(round(t))) if abs(t - round(t)) < 1e-6 else f"{t:.2f}"
 
@@ -277,14 +291,6 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
         source = str(Path(stage_path).resolve())
     if settings.variant_selections:
         apply_variant_selections(stage, settings.variant_selections)
-    if settings.textures:
-        from pets_usd.render.textures import apply_texture_preset
-
-        with Usd.EditContext(stage, stage.GetSessionLayer()):
-            for target, preset in settings.textures.items():
-                if not stage.GetPrimAtPath(target):
-                    raise InputError(source, f"no prim at {target} to texture")
-                apply_texture_preset(stage, target, preset, Path(out_dir) / "textures", force=settings.force)
     times = frame_times(stage, settings.frames, settings.step)
     stem = settings.name or Path(source).stem.split(".")[0] or "render"
     out_dir = Path(out_dir)
@@ -292,6 +298,14 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
     for value in plan.values():  # fail before rendering, not after an hour
         for p in value if isinstance(value, list) else [value]:
             check_writable(p, settings.force)
+    if settings.textures:
+        from pets_usd.render.textures import apply_texture_preset
+
+        with Usd.EditContext(stage, stage.GetSessionLayer()):
+            for target, preset in settings.textures.items():
+                if not stage.GetPrimAtPath(target):
+                    raise InputError(source, f"no prim at {target} to texture")
+                apply_texture_preset(stage, target, preset, out_dir / "textures", force=settings.force)
 
     mi = activate_variant(settings.variant)
     variant = mi.variant()
@@ -326,6 +340,8 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
                     "pets_usd:camera": camera_name,
                     "pets_usd:variant": variant,
                     "pets_usd:spp": int(settings.spp),
+                    "pets_usd:fovX": float(scene.camera.fov_x),
+                    "worldToCamera": _world_to_camera(scene.camera.to_world),
                     "oiio:ColorSpace": oiio_colour_space(settings.working_space),
                     "Software": "pets-usd (Mitsuba 3)",
                 }

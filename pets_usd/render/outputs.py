@@ -58,7 +58,10 @@ def write_exr(path: str | os.PathLike, linear: np.ndarray, metadata: Mapping[str
         spec.alpha_channel = 3
     spec.attribute("compression", "zip")
     for key, value in metadata.items():
-        spec.attribute(key, value if isinstance(value, (int, float)) else str(value))
+        if isinstance(value, tuple) and len(value) == 16:
+            spec.attribute(key, "matrix", value)
+        else:
+            spec.attribute(key, value if isinstance(value, (int, float)) else str(value))
     with atomic_path(path, force) as tmp:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None or not out.open(str(tmp), spec):

@@ -49,6 +49,10 @@ def test_exr_metadata_round_trip(tmp_path, tiny):
     assert meta["pets_usd:spp"] == 4
     img = read_image(res.exr[0])
     assert img.shape == (24, 32, 4)
+    w2c = np.array(meta["worldToCamera"], dtype=float).reshape(4, 4)
+    origin_in_camera = np.array([0.0, 0.0, 0.0, 1.0]) @ w2c
+    assert origin_in_camera[2] < 0  # the framed scene is in front of the camera (USD cameras look down -Z)
+    assert meta["pets_usd:fovX"] > 1
 
 
 def test_moving_cube_changes_the_image(tmp_path, tiny):
