@@ -163,7 +163,7 @@ def fit_motion(frames: list[np.ndarray], template, config: FitConfig | None = No
     from pets_usd.geometry.rotations import matrix_to_rot6d, rot6d_to_matrix, yaw_matrix
     from pets_usd.geometry.se3 import make_rigid, transform_points
     from pets_usd.motion import Motion
-    from pets_usd.skinning import forward_kinematics, skin_points, skinning_transforms
+    from pets_usd.skinning import skin_points, skinning_transforms
 
     config = config or FitConfig()
     if len(frames) < 1:
@@ -230,8 +230,6 @@ def fit_motion(frames: list[np.ndarray], template, config: FitConfig | None = No
     k_data = data[keys]
 
     # Stage 0: root only on keyframes, rest pose, heading search on the first keyframe.
-    centre_model = model.mean(0)
-    trans0 = (k_data.mean(1) - centre_model).clone()
     best = None
     for yaw in (0.0, 0.5 * np.pi, np.pi, 1.5 * np.pi):
         rot = torch.tensor(yaw_matrix(np.array([yaw]))[0], dtype=dtype)
@@ -243,7 +241,6 @@ def fit_motion(frames: list[np.ndarray], template, config: FitConfig | None = No
     rot0 = best[1]
     root6 = matrix_to_rot6d(rot0).expand(len(keys), 6).clone().requires_grad_(True)
     root_t = (k_data.mean(1) - (model @ rot0.T).mean(0)).clone().requires_grad_(True)
-    del trans0
     so3 = torch.zeros(len(keys), j, 3, dtype=dtype)
     log_scale = torch.zeros(j, dtype=dtype)
     opt = torch.optim.Adam([root6, root_t], lr=config.lr)
@@ -303,7 +300,6 @@ def fit_motion(frames: list[np.ndarray], template, config: FitConfig | None = No
     from dataclasses import replace
 
     fitted = replace(skel, rest_positions=r.detach().numpy().astype(np.float64)) if config.fit_bone_lengths else skel
-    del forward_kinematics
     motion = Motion(config.fps, root.detach().numpy().astype(np.float64), so3_f.detach().numpy().astype(np.float64))
     scales = np.exp(log_scale.detach().numpy()[share]).astype(np.float64)
     return FitResult(motion, fitted, scales, cd, history)

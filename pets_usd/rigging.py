@@ -10,16 +10,20 @@ The paper animates unseen cat meshes; a user's mesh comes with no skeleton. The 
 3. A voxel grid of the interior (ray-parity inside test) and its Euclidean distance
    transform give the medial structure. Legs are the four connected regions of the
    horizontal slices below the belly; each leg's medial line is the centroid of its
-   slice region per height, its radius the distance field along it. Leg joints sit on
-   that line at the template's height fractions (wrist/ankle at the leg's narrowest
-   point above the paw when there is one), paw joints at the paw's front-bottom.
-   Spine joints sit on the ridge of the distance field in the mirror plane between the
-   hips and shoulders, the head joint at the thickest point of the head, the tail joints
-   at even geodesic distances along the tail's voxels from the tail base (where the
-   torso's cross-section falls below a quarter of its maximum).
+   slice region per height, its radius the distance field along it. On that line: the
+   paw joint at the paw (front paws pushed forward by a paw radius), wrist/ankle two paw
+   radii above the sole, elbow/knee between them and the shoulder/hip (halfway in front,
+   40% behind), the shoulder/hip above the leg's top at about the spine's height.
+   Spine joints sit on the ridge of the distance field in the mirror plane at the
+   template's fractions of the way from the tail base (where the torso's cross-section
+   behind the hips falls below a quarter of its maximum) to the head joint (the thickest
+   point of the upper front); tail joints at even arc lengths along the tail's geodesic
+   centre line from the base to the farthest voxel.
 4. Symmetry: left and mirrored right joints are averaged, spine and tail joints put in
-   the mirror plane; any joint still outside the volume moves to the nearest voxel
-   well inside.
+   the mirror plane. Where the mesh itself is not symmetric and a mirrored pair would
+   leave the volume, the pair moves towards that side's own estimate until both are
+   inside (else each side keeps its own); any joint still outside moves to the nearest
+   voxel well inside (never onto its parent).
 5. Skin weights as the template's: Gaussian bones (radii from the distance field at
    each bone) and softmax of their Mahalanobis distances, top-k.
 
@@ -41,9 +45,6 @@ from pets_usd.errors import InputError, PetsError
 _AXES = {"+x": (0, 1.0), "-x": (0, -1.0), "+y": (1, 1.0), "-y": (1, -1.0), "+z": (2, 1.0), "-z": (2, -1.0),
          "x": (0, 1.0), "y": (1, 1.0), "z": (2, 1.0)}
 
-# Template height fractions (of the standing height) of the leg joints, from the default cat.
-_FRONT_H = {"shoulder": 0.655, "elbow": 0.43, "wrist": 0.153}
-_HIND_H = {"hip": 0.503, "knee": 0.293, "ankle": 0.133}
 # Spine joints as fractions of the way from the tail base to the head joint (the template's).
 _SPINE_F = (0.37, 0.56, 0.78)
 
@@ -303,7 +304,7 @@ def fit_quad_skeleton(points: np.ndarray, faces: np.ndarray, config: RigConfig |
     import trimesh
 
     from pets_usd.importers.conventions import unit_scale
-    from pets_usd.species.quad import PAW_HEIGHT, quad_from_rest  # noqa: F401
+    from pets_usd.species.quad import quad_from_rest
 
     config = config or RigConfig()
     mesh = trimesh.Trimesh(points, faces, process=False)
@@ -334,7 +335,6 @@ def fit_quad_skeleton(points: np.ndarray, faces: np.ndarray, config: RigConfig |
         if len(tr) < 2:
             raise InputError(source, f"no {key} leg found below the body (is --up right?)")
     j = {}
-    zs_all = grid.origin[2] + np.arange(grid.shape[2]) * grid.pitch
     for side in ("L", "R"):
         for end, names, top_lift in (("F", ("shoulder", "elbow", "wrist", "hand"), 0.3),
                                      ("H", ("hip", "knee", "ankle", "foot"), -0.2)):
@@ -353,7 +353,6 @@ def fit_quad_skeleton(points: np.ndarray, faces: np.ndarray, config: RigConfig |
             paw[2] += r_paw if end == "F" else 0.0
             for n, pos in zip(names, (top, mid, low, paw)):
                 j[f"{side}_{n}"] = pos
-    del zs_all
     # spine
     z_sh = 0.5 * (j["L_shoulder"][2] + j["R_shoulder"][2])
     z_hip = 0.5 * (j["L_hip"][2] + j["R_hip"][2])

@@ -555,7 +555,6 @@ def object_to_world_export(exp: Lab4DExport) -> np.ndarray:
 
 def convert_export(exp: Lab4DExport, config: Lab4DImportConfig | None = None, progress: bool = False) -> Lab4DImport:
     """Convert a read export to the canonical frame: skeleton, mesh, weights, motion, camera."""
-    from pets_usd.geometry.rotations import matrix_to_axis_angle  # noqa: F401  (kept for callers)
     from pets_usd.geometry.se3 import invert_rigid
     from pets_usd.importers.meshes import load_mesh_file
     from pets_usd.motion import Motion
