@@ -115,3 +115,23 @@ def test_cli_import_mesh(tmp_path, capsys):
     assert main(["import", "mesh", str(tmp_path / "none.obj"), "-o", str(tmp_path / "n.usda")]) == 2
     err = capsys.readouterr().err
     assert "none.obj: no such file" in err and "Traceback" not in err
+
+
+def test_obj_with_mtl_texture(tmp_path):
+    import trimesh
+    from PIL import Image
+    from pxr import Usd, UsdShade
+
+    box = trimesh.creation.box()
+    uv = np.random.default_rng(0).random((len(box.vertices), 2))
+    image = Image.fromarray(np.tile(np.array([[[200, 30, 30]]], dtype=np.uint8), (8, 8, 1)))
+    box.visual = trimesh.visual.TextureVisuals(uv=uv, image=image)
+    src = tmp_path / "tex" / "box.obj"
+    src.parent.mkdir()
+    box.export(src)
+    out = import_mesh(src, tmp_path / "box.usda")
+    stage = Usd.Stage.Open(str(out))
+    shaders = [UsdShade.Shader(p) for p in stage.Traverse() if p.IsA(UsdShade.Shader)]
+    files = [s.GetInput("file").Get() for s in shaders if s.GetIdAttr().Get() == "UsdUVTexture"]
+    assert files and (tmp_path / files[0].path).is_file()
+    assert _errors(out) == []
