@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdLux
@@ -50,107 +50,149 @@ def light_radiance(prim: Usd.Prim, time: float) -> np.ndarray:
     return rgb
 
 
-def _to_world_col(m_row: np.ndarray, scale=(1.0, 1.0, 1.0)) -> list[list[float]]:
-    """Row-vector USD matrix -> column-vector nested list for mi.ScalarTransform4f, with a local pre-scale."""
-    col = m_row.T @ np.diag(list(scale) + [1.0])
-    return col.tolist()
-
-
 def _rgb(v) -> dict:
     return {"type": "rgb", "value": [float(x) for x in v]}
 
 
 @dataclass
 class LightSet:
-    """Emitters (name -> dict) and the light prims they came from."""
+    """Emitters (name -> dict), the light prims they came from, and which of them animate.
+
+    Attributes:
+        emitters: Mitsuba dicts by scene key.
+        sources: light prim paths, in order.
+        animated: scene key -> light prim path, for lights whose transform or inputs are time-sampled.
+    """
 
     emitters: dict
     sources: list[str]
+    animated: dict = field(default_factory=dict)
 
 
 def is_light(prim: Usd.Prim) -> bool:
     return prim.GetTypeName() in _LIGHT_TYPES or (prim.HasAPI(UsdLux.LightAPI) and prim.GetTypeName() != "")
 
 
-def stage_lights(stage: Usd.Stage, time: float, textures=None) -> LightSet:
-    """Every visible UsdLux light on the stage as Mitsuba emitter/shape dicts."""
+def _rotation_col(m_row: np.ndarray) -> np.ndarray:
+    """Column-vector 4x4 with only the (scale-free) rotation and the translation of a row-vector USD matrix."""
+    rot = m_row[:3, :3] / np.linalg.norm(m_row[:3, :3], axis=1, keepdims=True)
+    out = np.eye(4)
+    out[:3, :3] = rot.T
+    out[:3, 3] = m_row[3, :3]
+    return out
+
+
+# Mitsuba's emitters and emitting shapes face their local +Z; UsdLux lights emit along -Z:
+# turn 180 degrees about Y (a proper rotation) in the light's local frame.
+_FLIP = np.diag([-1.0, 1.0, -1.0, 1.0])
+
+
+def light_dict(stage: Usd.Stage, prim: Usd.Prim, time: float) -> dict | None:
+    """The Mitsuba emitter (or emitting shape) dict of one UsdLux light at ``time``; None if unsupported."""
     import mitsuba as mi
 
+    tname = prim.GetTypeName()
+    m = gf_to_numpy(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode(time)))
+    L = light_radiance(prim, time)
+    normalize = bool(_get(prim, "inputs:normalize", False, time))
+    sx, sy, _ = (float(np.linalg.norm(m[i, :3])) for i in range(3))
+    if tname.startswith("DomeLight"):
+        asset = _get(prim, "inputs:texture:file", None, time)
+        path = asset.resolvedPath if isinstance(asset, Sdf.AssetPath) else None
+        if not path:
+            return {"type": "constant", "radiance": _rgb(L)}
+        from pets_usd.render.outputs import read_image
+
+        img = read_image(path)[..., :3] * L.astype(np.float32)
+        col = _rotation_col(m)
+        col[:3, 3] = 0.0
+        # Mitsuba's envmap and USD's latlong dome agree (OpenEXR convention: +Y pole, image
+        # centre towards +Z, u = 0.25 towards +X). DomeLight_1 turns the pole to the stage's
+        # up axis (poleAxis "scene") or to +Z, before the dome's own transform.
+        pole = str(_get(prim, "poleAxis", "scene", time))
+        if tname == "DomeLight_1" and (pole == "Z" or (pole == "scene" and UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z)):
+            col = col @ np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+        return {"type": "envmap", "bitmap": mi.Bitmap(np.ascontiguousarray(img, np.float32)),
+                "to_world": mi.ScalarTransform4f(col.tolist())}
+    if tname == "DistantLight":
+        col = _rotation_col(m) @ _FLIP
+        col[:3, 3] = 0.0
+        return {"type": "directional", "to_world": mi.ScalarTransform4f(col.tolist()), "irradiance": _rgb(L)}
+    if tname in ("RectLight", "DiskLight"):
+        if tname == "RectLight":
+            w = float(_get(prim, "inputs:width", 1.0, time))
+            h = float(_get(prim, "inputs:height", 1.0, time))
+            area, shape, scale = w * h * sx * sy, "rectangle", (w / 2.0, h / 2.0, 1.0)
+        else:
+            r = float(_get(prim, "inputs:radius", 0.5, time))
+            area, shape, scale = math.pi * r * r * sx * sy, "disk", (r, r, 1.0)
+        if normalize and area > 0:
+            L = L / area
+        col = m.T @ _FLIP @ np.diag(list(scale) + [1.0])
+        return {"type": shape, "to_world": mi.ScalarTransform4f(col.tolist()),
+                "emitter": {"type": "area", "radiance": _rgb(L)},
+                "bsdf": {"type": "diffuse", "reflectance": _rgb((0.0, 0.0, 0.0))}}
+    if tname == "SphereLight":
+        r = float(_get(prim, "inputs:radius", 0.5, time)) * sx
+        centre = m[3, :3]
+        if r <= 0 or bool(_get(prim, "inputs:treatAsPoint", False, time)):
+            power_scale = 1.0 if normalize or r <= 0 else math.pi * r * r
+            return {"type": "point", "position": centre.tolist(), "intensity": _rgb(L * power_scale)}
+        if normalize:
+            L = L / (4.0 * math.pi * r * r)
+        col = np.diag([r, r, r, 1.0])
+        col[:3, 3] = centre
+        return {"type": "sphere", "to_world": mi.ScalarTransform4f(col.tolist()),
+                "emitter": {"type": "area", "radiance": _rgb(L)},
+                "bsdf": {"type": "diffuse", "reflectance": _rgb((0.0, 0.0, 0.0))}}
+    return None
+
+
+def light_updates(light: dict) -> dict:
+    """The ``mi.traverse`` parameters (suffix -> value) that carry a light dict's animated state."""
+    kind = light["type"]
+    if kind == "constant":
+        return {"radiance.value": light["radiance"]["value"]}
+    if kind == "envmap":
+        return {"to_world": light["to_world"]}
+    if kind == "directional":
+        return {"to_world": light["to_world"], "irradiance.value": light["irradiance"]["value"]}
+    if kind == "point":
+        return {"position": light["position"], "intensity.value": light["intensity"]["value"]}
+    return {"to_world": light["to_world"], "emitter.radiance.value": light["emitter"]["radiance"]["value"]}
+
+
+def light_varies(prim: Usd.Prim) -> bool:
+    """Whether a light's transform or any of its inputs is time-sampled."""
+    p = prim
+    while p and not p.IsPseudoRoot():
+        x = UsdGeom.Xformable(p)
+        if x and x.TransformMightBeTimeVarying():
+            return True
+        p = p.GetParent()
+    return any(a.GetName().startswith("inputs:") and a.ValueMightBeTimeVarying() for a in prim.GetAttributes())
+
+
+def stage_lights(stage: Usd.Stage, time: float) -> LightSet:
+    """Every visible UsdLux light on the stage as Mitsuba emitter/shape dicts."""
     emitters: dict = {}
     sources: list[str] = []
+    animated: dict = {}
     for prim in stage.Traverse(TRAVERSAL):
-        tname = prim.GetTypeName()
         if not is_light(prim):
             continue
         if UsdGeom.Imageable(prim) and UsdGeom.Imageable(prim).ComputeVisibility(Usd.TimeCode(time)) == UsdGeom.Tokens.invisible:
             continue
-        m = gf_to_numpy(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode(time)))
-        L = light_radiance(prim, time)
-        normalize = bool(_get(prim, "inputs:normalize", False, time))
-        key = f"light_{len(emitters)}"
-        sx, sy, sz = (float(np.linalg.norm(m[i, :3])) for i in range(3))
-        if tname.startswith("DomeLight"):
-            asset = _get(prim, "inputs:texture:file", None, time)
-            path = asset.resolvedPath if isinstance(asset, Sdf.AssetPath) else None
-            if path:
-                from pets_usd.render.outputs import read_image
-
-                img = read_image(path)[..., :3] * L.astype(np.float32)
-                rot = m[:3, :3] / np.array([[sx], [sy], [sz]])
-                # Mitsuba's envmap and USD's latlong dome agree (OpenEXR convention: +Y pole,
-                # image centre towards +Z, u = 0.25 towards +X). DomeLight_1 turns the pole to
-                # the stage's up axis (poleAxis "scene") or to +Z.
-                pole = str(_get(prim, "poleAxis", "scene", time))
-                if tname == "DomeLight_1" and (pole == "Z" or (pole == "scene" and UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z)):
-                    rot = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]]) @ rot  # +Y -> +Z, before the dome's xform
-                mrow = np.eye(4)
-                mrow[:3, :3] = rot
-                emitters[key] = {"type": "envmap", "bitmap": mi.Bitmap(np.ascontiguousarray(img, np.float32)),
-                                 "to_world": mi.ScalarTransform4f(_to_world_col(mrow))}
-            else:
-                emitters[key] = {"type": "constant", "radiance": _rgb(L)}
-        elif tname == "DistantLight":
-            d = -m[2, :3]
-            d = d / max(np.linalg.norm(d), 1e-12)
-            emitters[key] = {"type": "directional", "direction": d.tolist(), "irradiance": _rgb(L)}
-        elif tname in ("RectLight", "DiskLight"):
-            if tname == "RectLight":
-                w = float(_get(prim, "inputs:width", 1.0, time))
-                h = float(_get(prim, "inputs:height", 1.0, time))
-                area = w * h * sx * sy
-                shape = {"type": "rectangle"}
-                scale = (w / 2.0, h / 2.0, 1.0)
-            else:
-                r = float(_get(prim, "inputs:radius", 0.5, time))
-                area = math.pi * r * r * sx * sy
-                shape = {"type": "disk"}
-                scale = (r, r, 1.0)
-            if normalize and area > 0:
-                L = L / area
-            # Mitsuba's shapes face +Z; UsdLux area lights emit along -Z: turn 180 degrees about Y.
-            flip = np.diag([-1.0, 1.0, -1.0, 1.0])
-            col = m.T @ flip @ np.diag(list(scale) + [1.0])
-            shape["to_world"] = mi.ScalarTransform4f(col.tolist())
-            shape["emitter"] = {"type": "area", "radiance": _rgb(L)}
-            shape["bsdf"] = {"type": "diffuse", "reflectance": _rgb((0.0, 0.0, 0.0))}
-            emitters[key] = shape
-        elif tname == "SphereLight":
-            r = float(_get(prim, "inputs:radius", 0.5, time)) * sx
-            centre = m[3, :3]
-            if r <= 0 or bool(_get(prim, "inputs:treatAsPoint", False, time)):
-                power_scale = 1.0 if normalize or r <= 0 else math.pi * r * r
-                emitters[key] = {"type": "point", "position": centre.tolist(), "intensity": _rgb(L * power_scale)}
-            else:
-                if normalize:
-                    L = L / (4.0 * math.pi * r * r)
-                emitters[key] = {"type": "sphere", "center": centre.tolist(), "radius": r,
-                                 "emitter": {"type": "area", "radiance": _rgb(L)},
-                                 "bsdf": {"type": "diffuse", "reflectance": _rgb((0.0, 0.0, 0.0))}}
-        else:
-            warnings.warn(f"{prim.GetPath()}: {tname} lights are not rendered")
+        light = light_dict(stage, prim, time)
+        if light is None:
+            warnings.warn(f"{prim.GetPath()}: {prim.GetTypeName()} lights are not rendered")
             continue
+        key = f"light_{len(emitters)}"
+        emitters[key] = light
         sources.append(str(prim.GetPath()))
-    return LightSet(emitters, sources)
+        if light_varies(prim):
+            animated[key] = str(prim.GetPath())
+    return LightSet(emitters, sources, animated)
 
 
 def default_rig(view_dir: np.ndarray, up: np.ndarray, strength: float = 1.0) -> dict:

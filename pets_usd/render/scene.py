@@ -18,7 +18,7 @@ import numpy as np
 from pxr import Usd, UsdGeom, UsdSkel
 
 from pets_usd.render.camera import CameraPose, FramingConfig, camera_varies, frame_path, usd_camera
-from pets_usd.render.lights import default_rig, stage_lights
+from pets_usd.render.lights import default_rig, light_dict, light_updates, stage_lights
 from pets_usd.render.materials import TextureCache, emitter_for, read_preview_surface, surface_bsdf
 from pets_usd.render.meshes import TRAVERSAL, RenderMesh, collect_meshes
 from pets_usd.usd.stage import StageFrame
@@ -205,6 +205,7 @@ class StageScene:
 
         lights = stage_lights(stage, t0)
         self.light_sources = lights.sources
+        self.animated_lights = lights.animated
         if lights.emitters:
             scene_dict.update(lights.emitters)
         else:
@@ -302,6 +303,17 @@ class StageScene:
             self.camera = usd_camera(self.stage, self.camera_path, time)
             params["sensor.to_world"] = mi.ScalarTransform4f(self.camera.mitsuba_matrix())
             params["sensor.x_fov"] = float(self.camera.fov_x)
+            changed = True
+        for key, prim_path in self.animated_lights.items():
+            light = light_dict(self.stage, self.stage.GetPrimAtPath(prim_path), time)
+            for suffix, value in light_updates(light).items():
+                name = f"{key}.{suffix}"
+                if suffix == "to_world":
+                    params[name] = value
+                elif suffix == "position":
+                    params[name] = mi.Point3f(*value)
+                else:
+                    params[name] = mi.Color3f(*value)
             changed = True
         if changed:
             params.update()

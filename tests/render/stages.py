@@ -376,3 +376,19 @@ def dome_texture_stage(path: Path, look: tuple, up_axis: str = "Y", schema: str 
     add_camera(stage, "/World/Cam", (0, 0, 0), look, up=up, focal=200.0)
     save_stage(stage, path)
     return path
+
+
+def animated_light_stage(path: Path) -> Path:
+    """The floor seen from above; a downward rect light slides from -X to +X and doubles its intensity."""
+    light_stage(path, "rect")
+    stage = Usd.Stage.Open(str(path))
+    stage.SetStartTimeCode(0)
+    stage.SetEndTimeCode(1)
+    light = UsdLux.RectLight(stage.GetPrimAtPath("/World/Light"))
+    op = UsdGeom.Xformable(light.GetPrim()).GetOrderedXformOps()[0]
+    op.Set(Gf.Vec3d(-1.5, 1, 0), 0)
+    op.Set(Gf.Vec3d(1.5, 1, 0), 1)
+    light.GetIntensityAttr().Set(5.0, 0)
+    light.GetIntensityAttr().Set(10.0, 1)
+    stage.GetRootLayer().Save()
+    return path

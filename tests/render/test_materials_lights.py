@@ -92,6 +92,7 @@ def test_normal_map_tilts_the_shading(tmp_path, tiny):
     assert tilted.mean() < 0.85 * flat.mean()  # cos 60 = 0.5 in linear light
 
 
+@pytest.mark.filterwarnings("ignore:.*no renderable geometry")
 @pytest.mark.parametrize("look,colour", [((1, 0, 0), 0), ((-1, 0, 0), 1), ((0, 0, 1), 1), ((0, 1, 0), 2)])
 def test_dome_texture_follows_the_openexr_latlong_convention(tmp_path, tiny, look, colour):
     path = stages.dome_texture_stage(tmp_path / "dome.usda", look)
@@ -99,6 +100,7 @@ def test_dome_texture_follows_the_openexr_latlong_convention(tmp_path, tiny, loo
     assert int(np.argmax(_centre(img))) == colour
 
 
+@pytest.mark.filterwarnings("ignore:.*no renderable geometry")
 def test_dome_light_1_pole_follows_a_z_up_stage(tmp_path, tiny):
     path = stages.dome_texture_stage(tmp_path / "dome.usda", (0, 0, 1), up_axis="Z", schema="DomeLight_1")
     img = read_image(render_stage(path, tmp_path / "out", tiny(spp=4)).png[0])
@@ -112,3 +114,13 @@ def test_missing_texture_file_warns_and_renders_grey(tmp_path, tiny):
         img = read_image(render_stage(path, tmp_path / "out", tiny()).png[0])
     c = _centre(img)
     assert np.ptp(c) < 0.05 and 0.2 < c.mean() < 0.7
+
+
+def test_animated_light_moves_and_brightens(tmp_path, tiny):
+    path = stages.animated_light_stage(tmp_path / "anim.usda")
+    a, b = (read_image(p)[..., :3] for p in render_stage(path, tmp_path / "out", tiny(spp=8)).png)
+    w = a.shape[1]
+    # Light over the left (-X) half at frame 0 and over the right half at frame 1 (camera: +X is image right).
+    assert a[:, : w // 2].mean() > a[:, w // 2 :].mean() * 1.3
+    assert b[:, w // 2 :].mean() > b[:, : w // 2].mean() * 1.3
+    assert b.mean() > a.mean() * 1.1
