@@ -229,7 +229,7 @@ class ClipBuilder:
         spine = self._spine(n, "idle", head_yaw=head_yaw, tail_up=0.4)
         self._append(self._static(n, "idle", dy, spine=spine))
 
-    def turn(self, target_yaw: float, rate: float = 2.0) -> None:
+    def turn(self, target_yaw: float, rate: float = 3.0) -> None:
         """Turn in place to ``target_yaw`` stepping around (label ``turn``)."""
         st = self.state
         delta = (target_yaw - st.yaw + np.pi) % (2 * np.pi) - np.pi
@@ -272,9 +272,11 @@ class ClipBuilder:
                       np.interp(ahead, arc, path[:, 1]) - np.interp(behind, arc, path[:, 1])], -1)
         yaw = np.unwrap(np.arctan2(d[:, 0], d[:, 1]))
         delta = (yaw[0] - self.state.yaw + np.pi) % (2 * np.pi) - np.pi
-        if abs(delta) > 0.05:
+        if abs(delta) > 0.8:  # a sharp change of direction: turn in place first
             self.turn(self.state.yaw + delta)
-        yaw = yaw - yaw[0] + self.state.yaw
+            delta = 0.0
+        # otherwise turn into the path while setting off, over its first 0.4 m
+        yaw = yaw - yaw[0] + self.state.yaw + delta * _smooth(s / 0.4)
         yaw_rate = np.gradient(yaw) * self.fps
         self._locomote(xz, yaw, gait, gait.name, bend=np.clip(0.15 * yaw_rate, -0.3, 0.3))
 

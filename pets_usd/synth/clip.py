@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pets_usd.motion import Motion
+from pets_usd.motion import JUMP_BEHAVIOURS, Motion
 from pets_usd.synth.behaviours import CatRig, ClipBuilder, Keys
 from pets_usd.synth.checks import make_probe, penetration_depth, skin, sole_heights
 from pets_usd.synth.planner import PlannerConfig, RoomPlanner, choose_and_build
@@ -112,11 +112,27 @@ def make_clip(room, template, rng: np.random.Generator, config: ClipConfig = Cli
                 b.idle(0.5)
                 break
     keys = b.keys()
-    n = min(len(keys), n_target)
+    n = _cut(keys.labels, n_target, int(config.seconds[0] * config.fps))
     keys = _slice_keys(keys, n)
     motion = b.to_motion(keys)
     surfaces = _surface_names(room, keys)
     return Clip(motion, keys, surfaces)
+
+
+def _cut(labels: list[str], n_target: int, n_min: int) -> int:
+    """Clip length near ``n_target`` that does not cut a jump: end before it, or after it if that is too short."""
+    n = min(len(labels), n_target)
+    if n == len(labels) or labels[n - 1] not in JUMP_BEHAVIOURS or labels[n] != labels[n - 1]:
+        return n
+    start = n - 1
+    while start > 0 and labels[start - 1] == labels[n - 1]:
+        start -= 1
+    if start >= n_min:
+        return start
+    end = n
+    while end < len(labels) and labels[end] == labels[n - 1]:
+        end += 1
+    return end
 
 
 def _slice_keys(k: Keys, n: int) -> Keys:

@@ -26,7 +26,7 @@ def skinned(cat, rig, generated_clips, jump_clip):
 def test_clip_lengths_and_labels(generated_clips):
     for _, clip in generated_clips:
         m = clip.motion
-        assert 6 * 30 <= m.num_frames <= 10 * 30 + 1
+        assert 6 * 30 <= m.num_frames <= 12 * 30  # 6 to 10 s, longer only to finish a jump
         assert set(m.labels) <= set(BEHAVIOURS)
         assert len(set(m.labels)) >= 2  # clips mix behaviours
 
