@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Tf, Usd
 
-from pets_usd.errors import InputError, PetsError
+from pets_usd.errors import InputError
 from pets_usd.io import check_writable
 from pets_usd.render.camera import FramingConfig
 from pets_usd.render.colour import oiio_colour_space, to_display8

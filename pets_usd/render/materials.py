@@ -14,12 +14,11 @@ a preview should not show black back faces where winding is inconsistent.
 from __future__ import annotations
 
 import logging
-import os
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from pxr import Sdf, Usd, UsdShade
+from pxr import Sdf, UsdShade
 
 from pets_usd.errors import PetsError
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from pxr import Usd
 
 from pets_usd.render import render_stage
 from pets_usd.render.camera import frame_path, look_at

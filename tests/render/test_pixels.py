@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pets_usd.render import RenderSettings, render_stage
+from pets_usd.render import render_stage
 from pets_usd.render.outputs import read_exr_metadata, read_image
 from tests.render import stages
 
