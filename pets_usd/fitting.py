@@ -207,16 +207,8 @@ def fit_motion(frames: list[np.ndarray], template, config: FitConfig | None = No
         root = make_rigid(rot6d_to_matrix(root6), root_t)
         return transform_points(root, pts), root, r
 
-    def matched(a, b):
-        # nearest neighbours found without gradient (cdist's backward is slow), distances with it
-        with torch.no_grad():
-            nn = torch.cdist(a, b).argmin(-1)  # [T, N]
-        return (a - torch.gather(b, -2, nn[..., None].expand(a.shape))).norm(dim=-1)
-
     def chamfer_both(pred, target):
-        if not torch.is_grad_enabled():
-            return nearest_distance(pred, target).mean(-1) + nearest_distance(target, pred).mean(-1)  # [T]
-        return matched(pred, target).mean(-1) + matched(target, pred).mean(-1)
+        return nearest_distance(pred, target).mean(-1) + nearest_distance(target, pred).mean(-1)  # [T]
 
     def smooth(x):
         if x.shape[0] < 3:
