@@ -68,9 +68,10 @@ def build_shot(folder: Path, num_frames: int, seed: int = 7) -> tuple[Path, str]
 def _mitsuba(shot: Path, out: Path, variant: str, res, spp: int, frames: int) -> dict:
     """Render in a child process (one Mitsuba variant per process, a cold JIT each) and time it."""
     code = (
-        "import json,sys,time,statistics;from pets_usd.render import RenderSettings,render_stage;"
+        "import json,sys,time,statistics;from pxr import Usd;from pets_usd.render import RenderSettings,render_stage;"
+        f"s0=Usd.Stage.Open({str(shot)!r}).GetStartTimeCode();"
         f"t=time.perf_counter();c=time.process_time();r=render_stage({str(shot)!r},{str(out)!r},RenderSettings(width={res[0]},height={res[1]},"
-        f"spp={spp},variant={variant!r},frames=(0,{frames - 1}),auto_camera=True,formats=('png',),force=True));"
+        f"spp={spp},variant={variant!r},frames=(s0,s0+{frames - 1}),auto_camera=True,formats=('png',),force=True));"
         "fs=r.frame_seconds;print(json.dumps({'spf':statistics.median(fs[1:] or fs),'first':fs[0],"
         "'total':time.perf_counter()-t,'cpu':time.process_time()-c,'variant':r.variant}))"
     )
