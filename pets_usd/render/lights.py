@@ -101,9 +101,9 @@ def light_dict(stage: Usd.Stage, prim: Usd.Prim, time: float) -> dict | None:
         path = asset.resolvedPath if isinstance(asset, Sdf.AssetPath) else None
         if not path:
             return {"type": "constant", "radiance": _rgb(L)}
-        from pets_usd.render.outputs import read_image
+        from pets_usd.render.materials import read_asset_image
 
-        img = read_image(path)[..., :3] * L.astype(np.float32)
+        img = read_asset_image(path)[..., :3] * L.astype(np.float32)
         col = _rotation_col(m)
         col[:3, 3] = 0.0
         # Mitsuba's envmap and USD's latlong dome agree (OpenEXR convention: +Y pole, image

@@ -137,6 +137,34 @@ def read_preview_surface(material: UsdShade.Material) -> PreviewSurface | None:
     return ps
 
 
+def read_asset_image(path: str) -> np.ndarray:
+    """Decode an image float32 [H, W, C] from a file or any resolved USD asset path.
+
+    Files packaged in a ``.usdz`` (``/a/b.usdz[tex.png]``) are read through USD's
+    asset resolver and decoded by OpenImageIO from a temporary copy.
+    """
+    import os
+    import tempfile
+
+    from pets_usd.render.outputs import read_image
+
+    if os.path.isfile(path):
+        return read_image(path)
+    from pxr import Ar
+
+    asset = Ar.GetResolver().OpenAsset(Ar.ResolvedPath(path))
+    if asset is None:
+        raise PetsError(f"{path}: texture file not found")
+    data = bytes(asset.GetBuffer())
+    inner = path.rsplit("[", 1)[-1].rstrip("]") if path.endswith("]") else os.path.basename(path)
+    suffix = os.path.splitext(inner)[1] or ".png"
+    with tempfile.TemporaryDirectory(prefix="pets_tex_") as tmp:
+        file = os.path.join(tmp, f"texture{suffix}")
+        with open(file, "wb") as fh:
+            fh.write(data)
+        return read_image(file)
+
+
 class TextureCache:
     """Decoded textures as mi.Bitmap objects, shared between materials."""
 
@@ -146,9 +174,7 @@ class TextureCache:
 
     def image(self, path: str) -> np.ndarray:
         if path not in self._images:
-            from pets_usd.render.outputs import read_image
-
-            self._images[path] = read_image(path)
+            self._images[path] = read_asset_image(path)
         return self._images[path]
 
     def texture(self, mi, ref: TextureRef, role: str) -> dict:

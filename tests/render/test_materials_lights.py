@@ -124,3 +124,15 @@ def test_animated_light_moves_and_brightens(tmp_path, tiny):
     assert a[:, : w // 2].mean() > a[:, w // 2 :].mean() * 1.3
     assert b[:, w // 2 :].mean() > b[:, : w // 2].mean() * 1.3
     assert b.mean() > a.mean() * 1.1
+
+
+def test_textures_packaged_in_usdz(tmp_path, tiny):
+    from pxr import UsdUtils
+
+    layer = stages.textured_card_stage(tmp_path / "card.usda")
+    usdz = tmp_path / "card.usdz"
+    assert UsdUtils.CreateNewUsdzPackage(str(layer), str(usdz))
+    (tmp_path / "quadrants.png").unlink()  # only the packaged copy remains
+    img = read_image(render_stage(usdz, tmp_path / "out", tiny(width=64, height=48, spp=8)).png[0])
+    q = _quadrant_means(img)
+    assert np.argmax(q[0, 0]) == 0 and np.argmax(q[0, 1]) == 1 and np.argmax(q[1, 0]) == 2
