@@ -67,6 +67,10 @@ def usd_camera(stage: Usd.Stage, path: str, time: float) -> CameraPose:
     if not prim or not prim.IsA(UsdGeom.Camera):
         raise PetsError(f"{stage.GetRootLayer().identifier}: no UsdGeom.Camera at {path}")
     gf: Gf.Camera = UsdGeom.Camera(prim).GetCamera(Usd.TimeCode(time))
+    if gf.projection == Gf.Camera.Orthographic:
+        import warnings
+
+        warnings.warn(f"{path}: orthographic camera rendered as a perspective one of the same horizontal field of view")
     col = gf_to_numpy(gf.transform).T
     clip = gf.clippingRange
     return CameraPose(_rigid(col), float(gf.GetFieldOfView(Gf.Camera.FOVHorizontal)), float(clip.min), float(clip.max), path)
