@@ -87,7 +87,11 @@ class _Clip:
 
 
 def find_shots(folder: str | os.PathLike) -> list[Path]:
-    """USD files of a shot folder (``folder/shots`` when it exists), sorted."""
+    """USD files of a shot folder (``folder/shots`` when it exists), sorted.
+
+    Files that turn out not to be shots (assets, animation layers, scenes) are skipped by
+    the readers; a file that is not USD at all is an error.
+    """
     folder = Path(folder)
     if not folder.is_dir():
         raise InputError(folder, "not a folder of USD shots")
@@ -107,6 +111,24 @@ def _skel_roots(stage):
     from pxr import Usd, UsdSkel
 
     return [p for p in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()) if p.IsA(UsdSkel.Root)]
+
+
+def _animated_pet(stage):
+    """The first SkelRoot whose Skeleton has a bound skel:animationSource, or None."""
+    from pxr import Usd, UsdSkel
+
+    for root in _skel_roots(stage):
+        for p in Usd.PrimRange(root, Usd.TraverseInstanceProxies()):
+            if p.IsA(UsdSkel.Skeleton) and UsdSkel.BindingAPI(p).GetAnimationSourceRel().GetTargets():
+                return root
+    return None
+
+
+def is_shot(path: str | os.PathLike) -> bool:
+    """Whether a USD file composes an animated pet (assets, animation layers and scenes alone are not shots)."""
+    from pets_usd.usd.asset import open_stage
+
+    return _animated_pet(open_stage(path)) is not None
 
 
 def _asset_layer(prim) -> str:
@@ -129,10 +151,9 @@ def read_shot(path: str | os.PathLike):
     from pets_usd.usd.scene import read_scene_geometry
 
     stage = open_stage(path)
-    roots = _skel_roots(stage)
-    if not roots:
-        raise InputError(path, "no pet in the shot (no SkelRoot)")
-    pet = roots[0]
+    pet = _animated_pet(stage)
+    if pet is None:
+        raise InputError(path, "not a shot: no pet (SkelRoot) with a bound animation")
     pet_path = str(pet.GetPath())
     vset = pet.GetVariantSets().GetVariantSet("motion") if pet.GetVariantSets().HasVariantSet("motion") else None
     variants = list(vset.GetVariantNames()) if vset else [None]
@@ -201,6 +222,8 @@ class ClipDataset:
         out: list[_Clip] = []
         for path in it:
             out += self._load_shot(path)
+        if not out:
+            raise InputError(self.folder, "no USD shots found (a shot composes a pet with a bound animation)")
         return out
 
     def _load_shot(self, path: Path) -> list[_Clip]:
@@ -215,6 +238,9 @@ class ClipDataset:
                           meta["asset_id"])
                     for i, v in enumerate(meta["variants"])
                 ]
+        if not is_shot(path):
+            log.debug("%s: not a shot, skipped", path)
+            return []
         clips, scene, template, asset_id, deps = read_shot(path)
         scene_id = hashlib.sha256(np.ascontiguousarray(scene.points, dtype=np.float64).tobytes()
                                   + np.ascontiguousarray(scene.faces, dtype=np.int64).tobytes()).hexdigest()[:24]

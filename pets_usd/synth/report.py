@@ -109,7 +109,7 @@ def iter_motions(folder: str | os.PathLike, progress: bool = False):
     """Yield (shot path, variant, Motion) for every clip of a folder of shots."""
     from pxr import Usd
 
-    from pets_usd.data.dataset import _skel_roots, find_shots
+    from pets_usd.data.dataset import _animated_pet, find_shots
     from pets_usd.errors import InputError
     from pets_usd.usd.animation import read_animation
     from pets_usd.usd.asset import open_stage
@@ -119,12 +119,13 @@ def iter_motions(folder: str | os.PathLike, progress: bool = False):
         from tqdm import tqdm
 
         shots = tqdm(shots, desc="reading shots", unit="shot")
+    found = False
     for path in shots:
         stage = open_stage(path)
-        roots = _skel_roots(stage)
-        if not roots:
-            raise InputError(path, "no pet in the shot (no SkelRoot)")
-        pet = roots[0]
+        pet = _animated_pet(stage)
+        if pet is None:
+            continue  # an asset, animation layer or scene beside the shots
+        found = True
         sets = pet.GetVariantSets()
         variants = list(sets.GetVariantSet("motion").GetVariantNames()) if sets.HasVariantSet("motion") else [None]
         with Usd.EditContext(stage, stage.GetSessionLayer()):
@@ -132,6 +133,8 @@ def iter_motions(folder: str | os.PathLike, progress: bool = False):
                 if v is not None:
                     sets.GetVariantSet("motion").SetVariantSelection(v)
                 yield path, v, read_animation(stage, prim_path=str(pet.GetPath()))
+    if not found:
+        raise InputError(folder, "no USD shots found (a shot composes a pet with a bound animation)")
 
 
 def corpus_stats(folder: str | os.PathLike, progress: bool = False) -> CorpusStats:

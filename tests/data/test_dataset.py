@@ -128,10 +128,11 @@ def test_bad_input(tmp_path):
     stage = Usd.Stage.CreateNew(str(tmp_path / "empty.usda"))
     UsdGeom.Xform.Define(stage, "/World")
     stage.GetRootLayer().Save()
-    with pytest.raises(InputError, match="empty.usda: no pet"):
+    with pytest.raises(InputError, match="no USD shots"):  # a stage without an animated pet is not a shot
         ClipDataset(tmp_path)
-    (tmp_path / "empty.usda").write_text("#usda 1.0\nthis is not usd\n")
-    with pytest.raises(InputError, match="empty.usda"):
+    del stage
+    (tmp_path / "broken.usda").write_text("#usda 1.0\nthis is not usd\n")
+    with pytest.raises(InputError, match="broken.usda"):
         ClipDataset(tmp_path)
 
 
