@@ -124,15 +124,16 @@ class FramingConfig:
         azimuth: degrees from the subject's front towards its left (45 = three-quarter view).
         elevation: degrees above the horizon.
         margin: extra room around the subject's whole path (1 = tight).
-        min_radius_m: the framed sphere is never smaller than this (metres), so
-            a subject that barely moves still shows its surroundings.
+        min_radius_m: the framed box reaches at least this far (metres) from its
+            centre along every axis, so a subject that barely moves still shows
+            its surroundings.
     """
 
     fov_x: float = 40.0
     azimuth: float = 45.0
     elevation: float = 22.0
     margin: float = 1.15
-    min_radius_m: float = 0.4
+    min_radius_m: float = 0.3
 
 
 def _direction(front, left, up, az_deg: float, el_deg: float) -> np.ndarray:
@@ -186,16 +187,31 @@ def frame_path(
         front = np.cross(up, np.roll(up, 1))
     front = front / np.linalg.norm(front)
     left = np.cross(up, front)
-    fov_x = math.radians(cfg.fov_x)
-    fov_y = 2.0 * math.atan(math.tan(fov_x / 2.0) / max(aspect, 1e-6))
-    distance = radius / math.sin(min(fov_x, fov_y) / 2.0)
+    tan_x = math.tan(math.radians(cfg.fov_x) / 2.0) / cfg.margin
+    tan_y = tan_x / max(aspect, 1e-6)
+    # The box to keep in view: the path's box, widened to the context size in every axis.
+    half = np.maximum((hi - lo) / 2.0, cfg.min_radius_m / meters_per_unit)
+    corners = centre + half * np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     # Aim a little below the centre of the path so that the floor under it shows.
-    target = centre - up * radius * 0.1
+    target = centre - up * float(np.abs(half @ np.abs(up))) * 0.1
     a = cfg.azimuth
     candidates = [(az, el) for el in (cfg.elevation, cfg.elevation + 18.0, cfg.elevation + 36.0)
                   for az in (a, -a, 180 - a, a - 180, 0.0, 90.0, -90.0, 180.0)]
     dirs = np.array([_direction(front, left, up, az, el) for az, el in candidates])
-    dists = np.full(len(dirs), distance)
+
+    def fit_distance(d: np.ndarray) -> float:
+        """Least distance along ``d`` from ``target`` at which every corner is inside the (margined) view."""
+        fwd = -d
+        right = np.cross(fwd, up)
+        right /= np.linalg.norm(right)
+        cam_up = np.cross(right, fwd)
+        rel = corners - target
+        depth = rel @ d  # towards the camera
+        need = np.maximum(np.abs(rel @ right) / tan_x, np.abs(rel @ cam_up) / tan_y) + depth
+        return float(need.max())
+
+    dists = np.array([fit_distance(d) for d in dirs])
+    distance = dists.copy()
     if ray_distance is not None:
         # Start the wall test at the edge of the subject's sphere, so the subject's own furniture
         # does not count as a wall.

@@ -111,9 +111,9 @@ def test_coat_presets_colour_the_cat(cat_shot, tmp_path, tiny):
                                                            auto_camera=True, textures={"/Shot/Cat/Looks/Coat": preset}))
         img = read_image(res.png[0])[..., :3]
         background = np.median(img.reshape(-1, 3), axis=0)
-        cat = np.abs(img - background).max(axis=2) > 0.08
+        cat = np.abs(img - background).max(axis=2) > 0.15
         assert cat.sum() > 20, preset
-        means[preset] = img[cat].mean(axis=0)
+        means[preset] = np.median(img[cat], axis=0)  # the median ignores edge pixels mixed with the background
         assert (tmp_path / preset / "textures" / f"{preset}.png").is_file()
     assert means["orange_tabby"][0] - means["orange_tabby"][2] > 0.15
     assert means["black"].mean() < 0.6 * means["orange_tabby"].mean()
