@@ -362,7 +362,7 @@ class ClipBuilder:
         n_air = len(t)
         flight = (t >= t_push) & (t < t_push + t_fl)
         vy = np.gradient(y, t)
-        pitch_air = np.clip(0.4 * np.arctan2(vy, max(vh, 0.3)), -0.4, 0.45) * flight
+        pitch_air = np.clip(0.4 * np.arctan2(vy, max(vh, 0.3)), -0.4, 0.45)  # body follows its velocity
         # crouch phase (paws planted), air phase, recovery phase
         i = np.arange(n_c)
         wc = _smooth(i / (n_c - 1))
@@ -377,6 +377,9 @@ class ClipBuilder:
         dy = np.concatenate([dy_c, np.zeros(n_air), -crouch + (crouch - STAND_CROUCH) * _smooth(np.arange(n_r) / (n_r - 1))])
         # in the air the vertical root motion is carried by `height`; dy = 0 there (crouch folded into y)
         pitch = np.concatenate([0.08 * wc, pitch_air, np.zeros(n_r)])
+        k = 3  # smooth the pitch over +-3 frames so the body turns into and out of the arc
+        pitch = np.convolve(np.pad(pitch, k, mode="edge"), np.ones(2 * k + 1) / (2 * k + 1), mode="valid")
+        pitch *= np.minimum(_smooth(np.arange(n) / 3), _smooth((n - 1 - np.arange(n)) / 3))
         # paws
         feet = np.empty((n, 4, 3))
         contact = np.ones((n, 4), dtype=bool)
@@ -405,14 +408,13 @@ class ClipBuilder:
             contact[n_c + k] = False
         feet[n_c + n_air:] = land_feet[None]
         support = np.concatenate([np.full(n_c, h0), np.where(flight, np.nan, np.where(t < t_push, h0, h1)), np.full(n_r, h1)])
-        # paws touch while the legs can reach: hind paws push longest, forepaws land first
+        # paws touch while the legs can reach the surface (push-off and absorb)
         grounded = np.where(t < t_push, y <= h0 - STAND_CROUCH + 0.002, y <= h1 - STAND_CROUCH + 0.002) & ~flight
         contact[n_c: n_c + n_air] = grounded[:, None]
-        support_labels = [label] * n
         spine = self._spine(n, label, tail_up=0.3)
         spine[:, self.rig.joint["tail1"], 0] += pitch  # keep the tail level while the body pitches
         keys = Keys(xz, yaw_all, height, dy, pitch, np.full(n, 0.0), spine, feet, paw_rot, contact, support,
-                    support_labels)
+                    [label] * n)
         self._append(keys)
         self.state.surface = land_surface
 
