@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pets_usd.geometry.rotations import axis_angle_to_matrix, yaw_matrix
-from pets_usd.synth.gait import TROT, TURN, WALK, Gait, ground_to_world, step_feet
+from pets_usd.synth.gait import TURN, WALK, Gait, ground_to_world, step_feet  # WALK: doctest
 from pets_usd.synth.legs import leg_chains, solve_legs
 
 G = 9.81

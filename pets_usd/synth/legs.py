@@ -13,10 +13,13 @@ Example:
     >>> from pets_usd.species.quad import quad_skeleton
     >>> sk = quad_skeleton()
     >>> legs = leg_chains(sk)
-    >>> root = np.eye(4)[None]
+    >>> root = np.eye(4)[None].copy()
     >>> feet = rest_ground_points(sk, legs)[None]           # [1, 4, 3]
+    >>> root[0, 1, 3] = -0.04  # crouch 4 cm: the legs fold to keep the paws on y = 0
     >>> so3 = solve_legs(sk, legs, root, np.zeros((1, 25, 3)), feet, np.eye(3)[None, None].repeat(4, 1))
-    >>> float(np.abs(so3).max()) < 1e-3
+    >>> from pets_usd.skinning import joint_world_positions
+    >>> wrist = joint_world_positions(sk, so3, root)[0, legs[0].end]
+    >>> bool(np.allclose(wrist, feet[0, 0] + [0, sk.rest_positions[legs[0].end, 1], 0]))
     True
 """
 

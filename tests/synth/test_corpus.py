@@ -6,7 +6,6 @@ import json
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from pets_usd.synth.corpus import CorpusConfig, build_corpus

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pets_usd.synth.furniture import Surface
 from pets_usd.synth.gait import TROT, WALK, step_feet
 from pets_usd.synth.legs import leg_chains, rest_ground_points, solve_legs
 from pets_usd.synth.rooms import generate_room
