@@ -19,6 +19,11 @@ test: install
 
 bench:
 	$(PYTHON) benchmarks/bench_authoring.py
+	$(PYTHON) benchmarks/bench_generate.py
+	$(PYTHON) benchmarks/bench_render.py
+	$(PYTHON) benchmarks/bench_model.py
+	$(PYTHON) benchmarks/bench_synth.py
+	$(PYTHON) benchmarks/bench_scale.py
 
 schema:
 	$(PYTHON) schemas/generate.py

@@ -17,12 +17,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pxr import Tf, Usd
+from pxr import Usd
 
 from pets_usd.errors import InputError
 from pets_usd.io import check_writable
 from pets_usd.render.camera import FramingConfig
 from pets_usd.render.colour import oiio_colour_space, to_display8
+from pets_usd.usd.stage import open_stage
 from pets_usd.render.outputs import (
     GifWriter,
     Mp4Writer,
@@ -178,29 +179,6 @@ def frame_times(stage: Usd.Stage, frames: tuple[float, float] | None, step: floa
     a, b = float(frames[0]), float(frames[1])
     n = int(math.floor((b - a) / step + 1e-9)) + 1
     return [a + i * step for i in range(max(n, 1))]
-
-
-def _usd_error_text(exc: Exception) -> str:
-    """The first quoted message of a Tf error, without USD's source locations."""
-    import re
-
-    quoted = re.findall(r" : '(.*?)'\s*(?:\n|$)", str(exc))
-    text = quoted[0] if quoted else str(exc).strip().splitlines()[0]
-    return text.strip()[:200]
-
-
-def open_stage(path: str | os.PathLike) -> Usd.Stage:
-    """Open a USD stage, turning USD's errors into a one-line :class:`InputError`."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "no such file")
-    try:
-        stage = Usd.Stage.Open(str(path))
-    except Tf.ErrorException as exc:
-        raise InputError(path, f"not a readable USD layer ({_usd_error_text(exc)})") from None
-    if stage is None:
-        raise InputError(path, "not a readable USD layer")
-    return stage
 
 
 def apply_variant_selections(stage: Usd.Stage, selections: dict[str, str]) -> list[str]:

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Gf, Usd, UsdGeom, UsdShade, UsdSkel
 
+from pets_usd.errors import InputError
+
 log = logging.getLogger(__name__)
 
 TRAVERSAL = Usd.TraverseInstanceProxies(Usd.PrimIsActive & Usd.PrimIsDefined & Usd.PrimIsLoaded & ~Usd.PrimIsAbstract)
@@ -514,6 +516,11 @@ def skinning_targets(stage: Usd.Stage) -> dict[str, SkinnedPoser]:
     return out
 
 
+def _stage_source(stage: Usd.Stage) -> str:
+    layer = stage.GetRootLayer()
+    return layer.realPath or layer.identifier
+
+
 def collect_meshes(stage: Usd.Stage, time: float) -> list[RenderMesh]:
     """Every renderable UsdGeom.Mesh (and Cube/Sphere gprim) of the stage as :class:`RenderMesh` parts."""
     skinned = skinning_targets(stage)
@@ -557,11 +564,12 @@ def collect_meshes(stage: Usd.Stage, time: float) -> list[RenderMesh]:
             points, counts, idx, smooth = g
             poser = Poser(prim, points, False, _xform_varies(prim))
             geom = (points, counts, idx, None, False, smooth, None)
+        if not np.isfinite(np.asarray(geom[0], dtype=np.float64)).all():
+            raise InputError(_stage_source(stage), f"{prim.GetPath()}: non-finite points")
         try:
             parts = mesh_tables(prim, geom[0], geom[1], geom[2], time, poser, geom[3], geom[4], geom[5], geom[6])
         except ValueError as exc:
-            warnings.warn(f"skipping malformed mesh: {exc}")
-            continue
+            raise InputError(_stage_source(stage), f"malformed mesh {exc}") from None
         for part in parts:
             base, k = part.name, 1
             while part.name in names:

@@ -118,7 +118,7 @@ def cat_sdf(points: np.ndarray, skeleton: Skeleton, config: CatShapeConfig = Cat
 
 
 def cylindrical_uvs(points: np.ndarray, skeleton: Skeleton) -> np.ndarray:
-    """UVs [V, 2]: u around the body's long axis (seam under the belly), v from tail tip to nose."""
+    """UVs [V, 2]: u around the body's long axis (u = 0/1 along the spine, 0.5 under the belly), v from tail tip to nose."""
     axis_y = skeleton.rest_positions[[0, 1, 2], 1].mean()
     u = (np.arctan2(points[:, 0], points[:, 1] - axis_y) / (2 * np.pi)) % 1.0
     z = points[:, 2]

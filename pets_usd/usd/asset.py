@@ -64,9 +64,9 @@ def author_preview_material(stage: Usd.Stage, path: str, color=DEFAULT_COAT, rou
     if texture:
         reader = UsdShade.Shader.Define(stage, f"{path}/StReader")
         reader.CreateIdAttr("UsdPrimvarReader_float2")
-        st_name = material.CreateInput("frame:stPrimvarName", Sdf.ValueTypeNames.Token)
+        st_name = material.CreateInput("frame:stPrimvarName", Sdf.ValueTypeNames.String)
         st_name.Set("st")
-        reader.CreateInput("varname", Sdf.ValueTypeNames.Token).ConnectToSource(st_name)
+        reader.CreateInput("varname", Sdf.ValueTypeNames.String).ConnectToSource(st_name)
         tex = UsdShade.Shader.Define(stage, f"{path}/DiffuseTexture")
         tex.CreateIdAttr("UsdUVTexture")
         tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(texture))

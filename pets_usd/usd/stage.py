@@ -191,7 +191,7 @@ def usd_error_summary(text: str, path: str = "") -> str:
     if msg.startswith("Failed to open layer"):
         return "no layer could be read from it"
     if path:
-        msg = msg.replace(f"{path}:", "line ")
+        msg = msg.replace(f"<{path}> ", "it ").replace(f"{path}:", "line ")
     return msg[:200]
 
 

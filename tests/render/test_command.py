@@ -30,12 +30,12 @@ def test_help_describes_every_option():
 def test_missing_and_broken_inputs_exit_2_with_one_line(tmp_path, capsys):
     assert main(["render", str(tmp_path / "nope.usda"), "-o", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "nope.usda: no such file" in err[0]
+    assert len(err) == 1 and "nope.usda: file not found" in err[0]
     bad = tmp_path / "bad.usda"
     bad.write_text("this is not usd")
     assert main(["render", str(bad), "-o", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "bad.usda: not a readable USD layer" in err[0] and "Traceback" not in err[0]
+    assert len(err) == 1 and "bad.usda: not a readable USD stage" in err[0] and "Traceback" not in err[0]
 
 
 def test_bad_option_values_exit_2(tmp_path, capsys):
