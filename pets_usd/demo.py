@@ -84,23 +84,11 @@ def start_near_sofa(room, query, rng: np.random.Generator) -> np.ndarray:
     return best
 
 
-def motion_floating_error(motion, template, scene, rng: np.random.Generator, jump_excluded: bool = True) -> float:
-    """The paper's floating error of a world-space motion: Chamfer(G_t P_limb, P_bg) in metres."""
-    import torch
-
-    from pets_usd.data.conditions import limb_points, sample_surface
-    from pets_usd.metrics import floating_error
-
-    p_bg = sample_surface(scene.points, scene.faces, 20000, rng)
-    g = torch.from_numpy(motion.root[None]).float()
-    mask = torch.from_numpy(~motion.jump_mask()) if jump_excluded else None
-    return floating_error(g, torch.from_numpy(limb_points(template, 256)).float(), torch.from_numpy(p_bg).float(), mask)
-
-
 def run_demo(out_dir: str | os.PathLike, config: DemoConfig = DemoConfig(), force: bool = False,
              progress: bool = False) -> DemoSummary:
     """Build the sample room and the cat, generate motions near the sofa, render a preview."""
     from pets_usd.generate import GenerateConfig, generate
+    from pets_usd.scene_metrics import motion_floating_error
     from pets_usd.scene_query import SceneQuery
     from pets_usd.species.template import default_cat
     from pets_usd.synth.rooms import write_scene
