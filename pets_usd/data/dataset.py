@@ -184,8 +184,10 @@ class ClipDataset:
                  progress: bool = False):
         if split not in ("train", "val", "all"):
             raise ValueError(f"split must be 'train', 'val' or 'all', not {split!r}")
-        if config.T < 1:
-            raise ValueError("DataConfig.T must be at least 1")
+        if config.T < 1 or config.n_bg < 1 or config.n_limb < 1 or (config.stride is not None and config.stride < 1):
+            raise ValueError("DataConfig: T, n_bg, n_limb and stride must be at least 1")
+        if not 0.0 <= config.val_fraction < 1.0:
+            raise ValueError("DataConfig.val_fraction must be in [0, 1)")
         self.folder = Path(folder)
         self.config = config
         self.split = split

@@ -24,6 +24,7 @@ from pets_usd.synth.legs import leg_chains, solve_legs
 
 G = 9.81
 STAND_CROUCH = 0.025  # metres the body is lowered while standing (legs slightly bent)
+WALK_TWIST = 1.3  # radians a cat turns into a path while setting off (more: it turns in place first)
 SIT_TAIL_LIFT = 0.2  # radians the tail is raised above the body line when sitting
 
 
@@ -178,12 +179,12 @@ class ClipBuilder:
         j = self.rig.joint
         so3 = np.zeros((n, self.rig.skeleton.num_joints, 3))
         t = (np.arange(n) + self.num_frames) / self.fps
-        sway = 0.25 * np.sin(2 * np.pi * 0.6 * t + self._tail_phase)
+        sway = 0.15 * np.sin(2 * np.pi * 0.6 * t + self._tail_phase)
         # tail: lift at its base (negative x-rotation lifts a tail pointing -Z), curl and sway down the chain
         so3[:, j["tail1"], 0] = -tail_up
         for k, name in enumerate(("tail2", "tail3", "tail4", "tail5")):
             so3[:, j[name], 0] = 0.12 * tail_up * (k + 1) / 2
-            so3[:, j[name], 1] = sway * (0.5 + 0.3 * k)
+            so3[:, j[name], 1] = sway * (0.4 + 0.2 * k)
         if bend is not None:  # lateral spine bend (turning), split over the spine joints
             for name in ("spine1", "spine2", "spine3"):
                 so3[:, j[name], 1] = bend / 3
@@ -229,10 +230,10 @@ class ClipBuilder:
         spine = self._spine(n, "idle", head_yaw=head_yaw, tail_up=0.4)
         self._append(self._static(n, "idle", dy, spine=spine))
 
-    def turn(self, target_yaw: float, rate: float = 3.0) -> None:
-        """Turn in place to ``target_yaw`` stepping around (label ``turn``)."""
+    def turn(self, target_yaw: float, rate: float = 3.0, wrap: bool = True) -> None:
+        """Turn in place to ``target_yaw`` stepping around (label ``turn``), the shorter way unless not ``wrap``."""
         st = self.state
-        delta = (target_yaw - st.yaw + np.pi) % (2 * np.pi) - np.pi
+        delta = (target_yaw - st.yaw + np.pi) % (2 * np.pi) - np.pi if wrap else target_yaw - st.yaw
         seconds = max(0.6, abs(delta) / rate * 1.5)
         n = self._frames(seconds)
         s = _smooth(np.linspace(0, 1, n))
@@ -240,8 +241,12 @@ class ClipBuilder:
         xz = np.repeat(st.xz[None], n, 0)
         self._locomote(xz, yaw, TURN, "turn", bend=0.25 * np.sign(delta) * np.sin(np.pi * s))
 
-    def walk_path(self, path: np.ndarray, gait: Gait, speed: float, accel: float = 2.0) -> None:
-        """Follow a polyline ``path`` [P, 2] on the current surface at up to ``speed`` m/s."""
+    def walk_path(self, path: np.ndarray, gait: Gait, speed: float, accel: float = 2.0, turn_dir: int = 0) -> None:
+        """Follow a polyline ``path`` [P, 2] on the current surface at up to ``speed`` m/s.
+
+        A heading more than ``WALK_TWIST`` off the path's start is first fixed by turning in place,
+        the shorter way round, or anticlockwise / clockwise when ``turn_dir`` is +1 / -1.
+        """
         path = np.asarray(path, dtype=np.float64)
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
         arc = np.r_[0.0, np.cumsum(seg)]
@@ -272,11 +277,13 @@ class ClipBuilder:
                       np.interp(ahead, arc, path[:, 1]) - np.interp(behind, arc, path[:, 1])], -1)
         yaw = np.unwrap(np.arctan2(d[:, 0], d[:, 1]))
         delta = (yaw[0] - self.state.yaw + np.pi) % (2 * np.pi) - np.pi
-        if abs(delta) > 0.8:  # a sharp change of direction: turn in place first
-            self.turn(self.state.yaw + delta)
+        if abs(delta) > WALK_TWIST:  # a sharp change of direction: turn in place first
+            if turn_dir and np.sign(delta) != turn_dir:
+                delta += turn_dir * 2 * np.pi
+            self.turn(self.state.yaw + delta, wrap=False)
             delta = 0.0
-        # otherwise turn into the path while setting off, over its first 0.4 m
-        yaw = yaw - yaw[0] + self.state.yaw + delta * _smooth(s / 0.4)
+        # otherwise turn into the path while setting off, over its first 0.5 m
+        yaw = yaw - yaw[0] + self.state.yaw + delta * _smooth(s / 0.5)
         yaw_rate = np.gradient(yaw) * self.fps
         self._locomote(xz, yaw, gait, gait.name, bend=np.clip(0.15 * yaw_rate, -0.3, 0.3))
 
@@ -290,7 +297,7 @@ class ClipBuilder:
         bob = 0.002 if gait.name == "turn" else 0.003
         dy = dy + bob * ramp * np.cos(4 * np.pi * phase)  # body bob, twice per cycle
         head_pitch = 0.05 * ramp * np.sin(4 * np.pi * phase)
-        spine = self._spine(n, label, head_pitch=head_pitch, tail_up=0.7, bend=bend)
+        spine = self._spine(n, label, head_pitch=head_pitch, tail_up=1.1 if gait is TURN else 0.7, bend=bend)
         paw_rot = np.repeat(yaw_matrix(yaw)[:, None], 4, 1)
         keys = Keys(xz, yaw, np.full(n, h), dy, np.zeros(n), np.full(n, self.rig.hip_z), spine, feet, paw_rot,
                     contact, np.full(n, h), [label] * n)
@@ -342,12 +349,19 @@ class ClipBuilder:
         feet = np.repeat(self.state.feet[None], n, 0)
         self._append(self._static(n, "lie", dy, spine=spine, feet=feet))
 
-    def jump(self, land_xz: np.ndarray, land_surface, label: str) -> None:
-        """Jump from the current pose to ``land_xz`` on ``land_surface``: crouch, push, ballistic arc, absorb."""
+    def jump(self, land_xz: np.ndarray, land_surface, label: str, turn_dir: int = 0) -> None:
+        """Jump from the current pose to ``land_xz`` on ``land_surface``: crouch, push, ballistic arc, absorb.
+
+        The cat first turns in place to face the landing point (the shorter way, or the way
+        ``turn_dir`` gives).
+        """
         face = np.asarray(land_xz, dtype=np.float64) - self.state.xz
         delta = (np.arctan2(face[0], face[1]) - self.state.yaw + np.pi) % (2 * np.pi) - np.pi
-        if abs(delta) > 0.05:
-            self.turn(self.state.yaw + delta)
+        if abs(delta) > JUMP_TWIST:
+            if turn_dir and np.sign(delta) != turn_dir:
+                delta += turn_dir * 2 * np.pi
+            self.turn(self.state.yaw + delta, wrap=False)
+            delta = 0.0
         st = self.state
         h0, h1 = st.surface.height, land_surface.height
         x0 = st.xz.copy()
@@ -371,7 +385,9 @@ class ClipBuilder:
         land_origin = x0 + (s[-1]) * fwd
         n = n_c + n_air + n_r
         xz = np.concatenate([xz_c, xz_a, np.repeat(xz_a[-1:], n_r, 0)])
-        yaw_all = np.full(n, st.yaw)  # the planner has turned the cat to face the landing point
+        # the body turns the last few degrees towards the landing point while it crouches and pushes
+        twist = _smooth(np.arange(n) / max(n_c + int(np.searchsorted(t, t_push)), 1))
+        yaw_all = st.yaw + delta * twist
         height = np.concatenate([np.full(n_c, h0), y, np.full(n_r, h1)])
         dy_c = -STAND_CROUCH - (crouch - STAND_CROUCH) * wc
         dy = np.concatenate([dy_c, np.zeros(n_air), -crouch + (crouch - STAND_CROUCH) * _smooth(np.arange(n_r) / (n_r - 1))])
@@ -384,10 +400,11 @@ class ClipBuilder:
         feet = np.empty((n, 4, 3))
         contact = np.ones((n, 4), dtype=bool)
         feet[:n_c] = st.feet[None]
-        land_feet = self._home_world(land_origin[None], np.array([st.yaw]), h1)[0]
+        land_feet = self._home_world(land_origin[None], np.array([st.yaw + delta]), h1)[0]
         take_feet = st.feet
-        body_r = yaw_matrix(np.full(n_air, st.yaw))
-        paw_rot = np.repeat(yaw_matrix(np.full((n, 1), st.yaw)), 4, 1)
+        body_r = yaw_matrix(yaw_all[n_c:n_c + n_air])
+        paw_rot = yaw_matrix(yaw_all)[:, None].repeat(4, 1)
+        paw_rot[:n_c + int(np.searchsorted(t, t_push))] = yaw_matrix(np.array(st.yaw))  # planted paws keep theirs
         for k in range(n_air):
             tk = t[k]
             if tk < t_push:
@@ -433,6 +450,7 @@ class ClipBuilder:
 
 
 JUMP_CROUCH = 0.07  # metres the body sinks before take-off and after landing
+JUMP_TWIST = 0.35  # radians the body may turn towards the landing point during the take-off (more: turn first)
 JUMP_EXTEND = 0.04  # metres the root rises above the stance at launch / touch-down (legs stretched)
 
 

@@ -132,7 +132,7 @@ def _cut(labels: list[str], n_target: int, n_min: int) -> int:
     end = n
     while end < len(labels) and labels[end] == labels[n - 1]:
         end += 1
-    return end
+    return min(end + 1, len(labels))  # one settled frame after the landing
 
 
 def _slice_keys(k: Keys, n: int) -> Keys:

@@ -14,12 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pets_usd.synth.behaviours import JUMP_TWIST, WALK_TWIST
 from pets_usd.synth.gait import TROT, WALK
-from pets_usd.synth.surfaces import STAND_PAW_RECT, SurfaceMap, surface_map
+from pets_usd.synth.surfaces import STAND_PAW_RECT, TURN_BODY_RECT, SurfaceMap, surface_map
 
 JUMP_UP_RANGE = (0.2, 1.0)  # height gain (metres) a cat jumps up in one go here
 JUMP_DOWN_RANGE = (0.2, 1.25)
-JUMP_REACH = (0.35, 0.95)  # horizontal take-off to landing distance (metres)
+JUMP_REACH = (0.35, 1.1)  # horizontal take-off to landing distance (metres)
 
 
 @dataclass(frozen=True)
@@ -103,10 +104,19 @@ class RoomPlanner:
             return (i, j)
         return None
 
-    def random_goal(self, rng, name: str, start: np.ndarray, min_dist: float, tries: int = 20):
-        """A reachable goal at least ``min_dist`` away with its path, or None."""
+    def random_goal(self, rng, name: str, start: np.ndarray, min_dist: float, tries: int = 20,
+                    ahead_of: float | None = None):
+        """A reachable goal at least ``min_dist`` away with its path, or None.
+
+        With ``ahead_of`` (a heading), goals are drawn within 0.7 rad of it, so the cat sets
+        off without turning on the spot.
+        """
         free, xs, zs = self.grid(name)
         cells = np.argwhere(free)
+        if ahead_of is not None and len(cells):
+            d = np.stack([xs[cells[:, 0]] - start[0], zs[cells[:, 1]] - start[1]], -1)
+            off = (np.arctan2(d[:, 0], d[:, 1]) - ahead_of + np.pi) % (2 * np.pi) - np.pi
+            cells = cells[np.abs(off) < 0.7]
         if len(cells) == 0:
             return None
         for _ in range(tries):
@@ -119,13 +129,32 @@ class RoomPlanner:
                 return p
         return None
 
+    def turn_to(self, name: str, xz: np.ndarray, yaw: float, target: float, threshold: float = WALK_TWIST) -> int | None:
+        """Direction (+1 anticlockwise, -1 clockwise, 0 no turn in place) to face ``target`` from ``yaw``.
+
+        A turn in place is needed when the headings differ by more than ``threshold``; it is
+        allowed when every heading swept fits on surface ``name``. Shorter way first; None if
+        neither way fits.
+        """
+        delta = (target - yaw + np.pi) % (2 * np.pi) - np.pi
+        if abs(delta) <= threshold:
+            return 0
+        m = self.maps[name]
+        for d in (delta, delta - np.sign(delta) * 2 * np.pi):
+            yaws = yaw + np.linspace(0, d, max(3, int(abs(d) / 0.15)))
+            if m.pose_ok(np.repeat(np.asarray(xz)[None], len(yaws), 0), yaws, paw_rect=STAND_PAW_RECT,
+                         body_rect=TURN_BODY_RECT).all():
+                return int(np.sign(d))
+        return None
+
     # ----------------------------------------------------------------- jumps
-    def jump_options(self, rng, name: str, start: np.ndarray, up: bool, tries: int = 40):
+    def jump_options(self, rng, name: str, start: np.ndarray, up: bool, tries: int = 40, yaw0: float = 0.0):
         """Candidate jumps from surface ``name``: list of (approach path or None, take-off xz, landing xz, surface).
 
-        Jumps cross an edge of the higher surface roughly at right angles: a jump up lands
-        15 to 35 cm inside an edge of the target, a jump down takes off 10 to 25 cm inside
-        an edge of the current surface. Take-off and landing poses must fit, the ballistic
+        Jumps start where the cat stands when that works, else cross an edge of the higher
+        surface roughly at right angles: a jump up lands 22 to 40 cm inside an edge of the
+        target, a jump down takes off 20 to 30 cm inside an edge of the current surface, and
+        the spot off the edge is 0.3 to 0.7 m from it. Take-off and landing poses must fit, the ballistic
         arc must clear every box, and the take-off spot must be reachable on foot.
         """
         here = self.maps[name]
@@ -136,12 +165,25 @@ class RoomPlanner:
         out = []
         for m in targets:
             edge_rect = m.surface if up else here.surface
+            found = False
+            for i in range(tries // 2):  # first: jump from where the cat stands, mostly ahead
+                ang = yaw0 + rng.uniform(-0.35, 0.35) if i % 2 == 0 else rng.uniform(-np.pi, np.pi)
+                land = start + rng.uniform(*JUMP_REACH) * np.array([np.sin(ang), np.cos(ang)])
+                yaw = np.array([ang])
+                if (m.surface.contains(land) and m.pose_ok(land[None], yaw, paw_rect=STAND_PAW_RECT)[0]
+                        and here.pose_ok(start[None], yaw, paw_rect=STAND_PAW_RECT)[0]
+                        and self.arc_clear(start, land, h0, m.surface.height)):
+                    out.append((None, start.copy(), land, m.surface))
+                    found = True
+                    break
+            if found:
+                continue
             for _ in range(tries):
                 side = int(rng.integers(4))
                 normal = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])[side]
                 x0, z0 = edge_rect.lo
                 x1, z1 = edge_rect.hi
-                depth = rng.uniform(0.15, 0.35) if up else rng.uniform(0.1, 0.25)
+                depth = rng.uniform(0.22, 0.4) if up else rng.uniform(0.2, 0.3)
                 along = rng.uniform(0.0, 1.0)
                 if side < 2:
                     x = x0 + depth if side == 0 else x1 - depth
@@ -151,7 +193,8 @@ class RoomPlanner:
                     p = np.array([x0 + along * (x1 - x0), z])
                 ang = np.arctan2(normal[0], normal[1]) + rng.uniform(-0.3, 0.3)
                 direction = np.array([np.sin(ang), np.cos(ang)])
-                dist = rng.uniform(*JUMP_REACH)
+                # the spot off the edge is 0.3 to 0.7 m from it, so the body clears the furniture there
+                dist = float(np.clip(depth + rng.uniform(0.3, 0.7), *JUMP_REACH))
                 if up:  # p is the landing point, the jump heads into the target (against the normal)
                     direction, ang = -direction, ang + np.pi
                     land, take = p, p - dist * direction
@@ -168,12 +211,25 @@ class RoomPlanner:
                 if np.linalg.norm(take - start) < 0.05:
                     approach = None
                 else:
-                    approach = self.path(name, start, take)
+                    approach = self._run_up(name, start, take, ang)
                     if approach is None:
                         continue
                 out.append((approach, take, land, m.surface))
                 break
         return out
+
+    def _run_up(self, name: str, start: np.ndarray, take: np.ndarray, yaw: float, length: float = 0.3):
+        """A path to ``take`` whose last ``length`` metres run straight along ``yaw`` (no turn before the jump)."""
+        d = np.array([np.sin(yaw), np.cos(yaw)])
+        pre = take - length * d
+        m = self.maps[name]
+        if np.linalg.norm(pre - start) > 0.1 and m.surface.contains(pre):
+            head = self.path(name, start, pre)
+            if head is not None:
+                straight = pre[None] + np.linspace(0, length, 16)[1:, None] * d[None]
+                if m.pose_ok(straight[:-3], np.full(len(straight) - 3, yaw)).all():
+                    return np.vstack([head, straight])
+        return self.path(name, start, take)
 
     def arc_clear(self, take, land, h0: float, h1: float, radius: float = 0.22, fps: float = 30.0) -> bool:
         """Whether the jump's ballistic path (:func:`~pets_usd.synth.behaviours.jump_arc`) clears every box.
@@ -197,6 +253,12 @@ class RoomPlanner:
             if hit.any():
                 return False
         return True
+
+
+def _heading(path: np.ndarray) -> float:
+    """Heading (yaw) of a path's first 8 cm."""
+    d = path[min(len(path) - 1, 4)] - path[0]
+    return float(np.arctan2(d[0], d[1]))
 
 
 def _astar(free: np.ndarray, start, goal):
@@ -307,6 +369,12 @@ def choose_and_build(builder, planner: RoomPlanner, rng, config: PlannerConfig, 
         "lie": config.w_lie,
         "groom": config.w_groom,
     }
+    last = builder.segments[-1].labels[-1] if builder.segments else None
+    if last in ("idle", "sit", "lie", "groom"):  # after resting, a cat usually moves on
+        for k in ("walk", "trot", "jump_up", "jump_down"):
+            options[k] *= 3.0
+        for k in ("idle", "sit", "lie", "groom"):
+            options[k] *= 0.3
     if frames_left < 1.6 * fps:
         options["jump_up"] = options["jump_down"] = 0.0
     for k in banned:
@@ -327,27 +395,45 @@ def _build(pick, b, planner: RoomPlanner, rng, config: PlannerConfig) -> bool:
     st = b.state
     name = st.surface.name
     if pick in ("walk", "trot"):
-        path = planner.random_goal(rng, name, st.xz, 0.6 if pick == "walk" else 1.2)
-        if path is None:
-            return False
         gait, speeds = (WALK, config.walk_speed) if pick == "walk" else (TROT, config.trot_speed)
-        b.walk_path(path, gait, rng.uniform(*speeds))
-        return True
+        for attempt in range(4):
+            ahead = st.yaw if attempt < 2 else None  # mostly set off forwards
+            path = planner.random_goal(rng, name, st.xz, 0.6 if pick == "walk" else 1.2, ahead_of=ahead)
+            if path is None:
+                continue
+            turn = planner.turn_to(name, st.xz, st.yaw, _heading(path))
+            if turn is not None:
+                b.walk_path(path, gait, rng.uniform(*speeds), turn_dir=turn)
+                return True
+        return False
     if pick in ("jump_up", "jump_down"):
-        opts = planner.jump_options(rng, name, st.xz, up=(pick == "jump_up"))
-        if not opts:
-            return False
-        approach, take, land, surf = opts[int(rng.integers(len(opts)))]
-        if approach is not None:
-            b.walk_path(approach, WALK, rng.uniform(*config.walk_speed))
-        b.jump(land, surf, pick)
-        return True
+        opts = planner.jump_options(rng, name, st.xz, up=(pick == "jump_up"), yaw0=st.yaw)
+        for k in rng.permutation(len(opts)):
+            approach, take, land, surf = opts[k]
+            d = land - take
+            if approach is None:
+                turn = planner.turn_to(name, st.xz, st.yaw, float(np.arctan2(d[0], d[1])), JUMP_TWIST)
+                if turn is None:
+                    continue
+                b.jump(land, surf, pick, turn_dir=turn)
+                return True
+            turn = planner.turn_to(name, st.xz, st.yaw, _heading(approach))
+            if turn is None:
+                continue
+            end_yaw = _heading(approach[::-1]) + np.pi
+            turn2 = planner.turn_to(name, take, end_yaw, float(np.arctan2(d[0], d[1])), JUMP_TWIST)
+            if turn2 is None:
+                continue
+            b.walk_path(approach, WALK, rng.uniform(*config.walk_speed), turn_dir=turn)
+            b.jump(land, surf, pick, turn_dir=turn2)
+            return True
+        return False
     if pick == "turn":
         m = planner.maps[name]
         for _ in range(10):
             delta = rng.choice([-1, 1]) * rng.uniform(0.6, 2.8)
             yaws = st.yaw + np.linspace(0, delta, 12)
-            if m.pose_ok(np.repeat(st.xz[None], 12, 0), yaws, paw_rect=STAND_PAW_RECT).all():
+            if m.pose_ok(np.repeat(st.xz[None], 12, 0), yaws, paw_rect=STAND_PAW_RECT, body_rect=TURN_BODY_RECT).all():
                 b.turn(st.yaw + delta)
                 return True
         return False

@@ -17,7 +17,8 @@ from pets_usd.synth.furniture import Surface
 # (x_min, x_max, z_min, z_max) in the cat's ground frame, metres.
 PAW_RECT = (-0.085, 0.085, -0.27, 0.25)  # walking: paws reach forward and back of their home
 STAND_PAW_RECT = (-0.085, 0.085, -0.19, 0.17)  # standing, sitting, turning, take-off and landing
-BODY_RECT = (-0.10, 0.10, -0.42, 0.28)
+BODY_RECT = (-0.12, 0.12, -0.42, 0.28)  # body and the swaying tail, carried up
+TURN_BODY_RECT = (-0.11, 0.11, -0.34, 0.27)  # turning on the spot, the tail is held high
 BAND = 0.45  # the cat's height band above its support surface (metres)
 
 
@@ -34,7 +35,7 @@ class SurfaceMap:
     obstacles: np.ndarray
 
     def pose_ok(self, xz: np.ndarray, yaw: np.ndarray, paws: bool = True, body: bool = True,
-                paw_rect=PAW_RECT) -> np.ndarray:
+                paw_rect=PAW_RECT, body_rect=BODY_RECT) -> np.ndarray:
         """Whether the cat at ground positions ``xz`` [N, 2] facing ``yaw`` [N] fits here -> bool [N].
 
         ``paw_rect`` is :data:`PAW_RECT` for walking poses, :data:`STAND_PAW_RECT` for standing ones.
@@ -46,7 +47,7 @@ class SurfaceMap:
             c = _rect_corners(xz, yaw, paw_rect)  # [N, 4, 2]
             ok &= self.surface.contains(c, margin=0.01).all(-1)
         if body and len(self.obstacles):
-            ok &= ~_rects_hit(xz, yaw, BODY_RECT, self.obstacles)
+            ok &= ~_rects_hit(xz, yaw, body_rect, self.obstacles)
         return ok
 
     def grid(self, cell: float = 0.05, clearance: float = 0.1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -42,7 +42,7 @@ def jump_clip(cat, rig):
     from pets_usd.synth.planner import RoomPlanner
     from pets_usd.synth.rooms import generate_room
 
-    for s in range(50):
+    for s in range(80):
         room = generate_room(np.random.default_rng([12, s]))
         planner = RoomPlanner(room)
         rng = np.random.default_rng(s)
@@ -71,5 +71,11 @@ def jump_clip(cat, rig):
         b.jump(land, surf2, "jump_down")
         b.idle(0.5)
         keys = b.keys()
+        # like make_clip, keep only sequences that pass the generator's own skinned-mesh check
+        from pets_usd.synth.checks import make_probe
+        from pets_usd.synth.clip import ClipConfig, _check
+
+        if not _check(cat, rig, make_probe(cat, rig.legs, 12, 3), keys, room, ClipConfig(), 30.0):
+            continue
         return room, Clip(b.to_motion(keys), keys, _surface_names(room, keys))
-    pytest.fail("no room with a jump up and back down in 50 seeds")
+    pytest.fail("no room with a checked jump up and back down in 80 seeds")
