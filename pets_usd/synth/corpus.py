@@ -102,7 +102,8 @@ def build_corpus(out_dir: str | os.PathLike, config: CorpusConfig = CorpusConfig
     from pets_usd.usd.asset import write_cat_asset
 
     out = Path(out_dir)
-    if (out / MANIFEST).exists() and not force:
+    previous = (out / MANIFEST).exists()
+    if previous and not force:
         raise OutputExistsError(out / MANIFEST)
     out.mkdir(parents=True, exist_ok=True)
     template = default_cat()
@@ -135,7 +136,25 @@ def build_corpus(out_dir: str | os.PathLike, config: CorpusConfig = CorpusConfig
         "scenes": results,
     }
     atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n", force=True)
+    if previous:
+        _remove_stale(out, config)
     return manifest
+
+
+def _remove_stale(out: Path, config: CorpusConfig) -> None:
+    """After a forced rebuild over an older corpus, delete its rooms and clips the new one does not have."""
+    import re
+
+    keep = {f"scenes/{scene_name(i)}.usda" for i in range(config.scenes)}
+    for i in range(config.scenes):
+        for j in range(config.clips_per_scene):
+            keep |= {f"anims/{clip_name(i, j)}.usda", f"shots/{clip_name(i, j)}.usda"}
+    pattern = re.compile(r"^(scenes/room_\d{4}|(anims|shots)/room_\d{4}_clip_\d{2})\.usda$")
+    for sub in ("scenes", "anims", "shots"):
+        for p in (out / sub).glob("room_*.usda"):
+            rel = f"{sub}/{p.name}"
+            if pattern.match(rel) and rel not in keep:
+                p.unlink()
 
 
 def _jsonable(x):

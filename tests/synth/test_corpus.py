@@ -94,3 +94,13 @@ def test_cli_refuses_existing_corpus_and_bad_arguments(tiny):
     assert "already exists" in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
     r = _cli("synth", "-o", str(tiny / "x"), "--scenes", "0")
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_forced_rebuild_removes_stale_clips(tmp_path):
+    out = tmp_path / "c"
+    build_corpus(out, CorpusConfig(scenes=2, clips_per_scene=1, seed=1))
+    (out / "notes.txt").write_text("mine")
+    build_corpus(out, CorpusConfig(scenes=1, clips_per_scene=1, seed=1), force=True)
+    assert sorted(p.name for p in (out / "shots").iterdir()) == ["room_0000_clip_00.usda"]
+    assert not (out / "scenes" / "room_0001.usda").exists()
+    assert (out / "notes.txt").read_text() == "mine"  # files that are not the corpus's are left alone
