@@ -37,6 +37,8 @@ class GenerateConfig:
         checkpoint: checkpoint folder or ``.safetensors`` file; None = the shipped default.
         time: time code at which the scene's transforms are read (None = earliest).
         use_cache: reuse the cached scene geometry of an unchanged stage.
+        contact_cleanup: after each clip, move the root vertically so planted paws rest on the
+            support surface (see :mod:`pets_usd.contact_cleanup`); False = the raw model output.
     """
 
     samples: int = 3
@@ -45,6 +47,7 @@ class GenerateConfig:
     checkpoint: str | None = None
     time: float | None = None
     use_cache: bool = True
+    contact_cleanup: bool = True
 
 
 @dataclass
@@ -108,11 +111,15 @@ def _format_stage_point(p_canonical: np.ndarray, frame: StageFrame) -> str:
 
 
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
-                   progress: bool = False, timings: dict | None = None) -> list[Motion]:
+                   progress: bool = False, timings: dict | None = None, query=None) -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
     ``timings`` (if given) accumulates seconds spent in ``"sampling"`` (scene conditions) and ``"model"``.
+    ``query`` (a :class:`pets_usd.scene_query.SceneQuery`) turns on the ground-contact clean-up of
+    each clip before the next one starts from its last frame.
     """
+    from pets_usd.contact_cleanup import ground_root_heights, plant_paws
+
     timings = {} if timings is None else timings
     timings.setdefault("sampling", 0.0)
     timings.setdefault("model", 0.0)
@@ -145,9 +152,13 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             g, a = model.sample(inputs, 1, gen)
             timings["sampling"] += t1 - t0
             timings["model"] += time.perf_counter() - t1
-            world = cond["start_frame"] @ g[0].double().numpy()
+            world = np.stack([_orthonormal(m) for m in cond["start_frame"] @ g[0].double().numpy()])
+            art = a[0].double().numpy()
+            if query is not None:
+                world = ground_root_heights(world, art, cfg.fps, template.skeleton, query)
+                art = plant_paws(world, art, cfg.fps, template.skeleton, query)
             roots.append(world[1:])
-            arts.append(a[0, 1:].double().numpy())
+            arts.append(art[1:])
             pose = _orthonormal(world[-1])
             a0 = a[0, -1].float().numpy()
             if bar:
@@ -249,7 +260,7 @@ def generate(
     fps_scene = stage.GetTimeCodesPerSecond() if stage.HasAuthoredMetadata("timeCodesPerSecond") else model.cfg.fps
     num_frames = int(round(config.seconds * model.cfg.fps)) + 1
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
-                             progress, timings)
+                             progress, timings, query if config.contact_cleanup else None)
     motions = [resample(m, fps_scene) for m in motions]
 
     t0 = time.perf_counter()

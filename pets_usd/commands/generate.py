@@ -19,6 +19,8 @@ def add_parser(sub, name, help_text):
     p.add_argument("--checkpoint", metavar="CKPT", help="checkpoint folder or .safetensors (default: the shipped one)")
     p.add_argument("--time", type=float, default=None, help="time code at which to read the scene (default: earliest)")
     p.add_argument("--no-cache", action="store_true", help="do not reuse cached scene geometry")
+    p.add_argument("--no-contact-cleanup", action="store_true",
+                   help="write the raw model output (no root-height correction keeping planted paws on surfaces)")
     p.add_argument("-o", "--output", required=True, metavar="SHOT", help="shot layer to write (.usda)")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -29,7 +31,8 @@ def run(args) -> int:
     from pets_usd.generate import GenerateConfig, generate
 
     cfg = GenerateConfig(samples=args.samples, seconds=args.seconds, seed=args.seed, checkpoint=args.checkpoint,
-                         time=args.time, use_cache=not args.no_cache)
+                         time=args.time, use_cache=not args.no_cache,
+                         contact_cleanup=not args.no_contact_cleanup)
     result = generate(args.scene, args.pet, args.output, cfg, start=args.start, auto_start=args.auto_start,
                       force=args.force, progress=not args.quiet)
     for name, path in result.animations.items():
