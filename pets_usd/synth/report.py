@@ -25,7 +25,8 @@ class CorpusStats:
         frames: total frames; fps: their rate (of the first clip).
         label_frames: frames per behaviour label.
         label_clips: clips in which each label occurs.
-        jump_heights: per jump, root height at its end minus at its start (metres; up > 0).
+        jump_heights: per jump (a run of frames with one jump label), root height at its end minus
+            at its start (metres; up > 0). Jumps cut by the ends of a clip are measured as they are.
         path_lengths: per clip, horizontal distance travelled by the root (metres).
         top_speeds: per clip, largest horizontal root speed outside jumps (m/s).
     """
@@ -53,11 +54,12 @@ class CorpusStats:
         jump = np.isin(lab, JUMP_BEHAVIOURS)
         ground = ~(jump[1:] | jump[:-1])
         self.top_speeds.append(float((step * motion.fps)[ground].max()) if ground.any() else 0.0)
-        starts = np.flatnonzero(jump & ~np.r_[False, jump[:-1]])
-        ends = np.flatnonzero(jump & ~np.r_[jump[1:], False])
+        # one jump = a run of frames with the same jump label (a jump up may be followed at once by one down)
+        same = np.r_[False, lab[1:] == lab[:-1]]
+        starts = np.flatnonzero(jump & ~same)
+        ends = np.flatnonzero(jump & ~np.r_[same[1:], False])
         for a, b in zip(starts, ends):
-            if b < motion.num_frames - 1 and a > 0:  # complete jumps only
-                self.jump_heights.append(float(p[b, 1] - p[a, 1]))
+            self.jump_heights.append(float(p[b, 1] - p[a, 1]))
 
     def text(self) -> str:
         """A plain-text report."""

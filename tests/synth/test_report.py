@@ -62,3 +62,15 @@ def test_cli_prints_and_plots(corpus, tmp_path):
     r = subprocess.run([sys.executable, "-m", "pets_usd.cli", "corpus-report", str(tmp_path / "none")],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_back_to_back_jumps_are_two_jumps():
+    from pets_usd.motion import Motion
+
+    n = 30
+    root = np.repeat(np.eye(4)[None], n, 0)
+    root[10:20, 1, 3] = 0.6  # up at 10, down at 20
+    labels = ["idle"] * 5 + ["jump_up"] * 8 + ["jump_down"] * 10 + ["idle"] * 7
+    stats = CorpusStats()
+    stats.add(Motion(30, root, np.zeros((n, 25, 3)), labels))
+    assert stats.jump_heights == [pytest.approx(0.6), pytest.approx(-0.6)]
