@@ -132,6 +132,7 @@ def _cli(*args, env=None, timeout=300):
     return subprocess.run([sys.executable, "-m", "pets_usd.cli", *args], capture_output=True, text=True, env=env, timeout=timeout)
 
 
+@pytest.mark.slow
 def test_cli_train_resume_eval_on_real_corpus(tiny_corpus, tmp_path):
     cfg = tmp_path / "tiny.json"
     cfg.write_text(json.dumps(TINY_JSON))
