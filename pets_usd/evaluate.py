@@ -34,6 +34,7 @@ METRICS: dict[str, tuple[str, str, bool | None]] = {
     "min_ade_path_cm": ("Best-of-N minADE, root path", "cm", True),
     "min_ade_joints_cm": ("Best-of-N minADE, world joints", "cm", True),
 }
+Tensor = torch.Tensor
 REFERENCE_METRICS = ("floating_cm", "penetration_cm", "paw_floating_cm", "skating_ratio", "jerk")
 
 
@@ -70,8 +71,6 @@ def _physical(g: Tensor, a: Tensor, skeleton, p_bg: Tensor, mask: Tensor, fps: f
     }
 
 
-Tensor = torch.Tensor
-
 
 @torch.no_grad()
 def evaluate(
@@ -101,7 +100,7 @@ def evaluate(
         EvalResult; every metric is a mean over clips.
 
     Example:
-        >>> # res = evaluate(load_default_model(), ClipDataset("corpus/test"), num_samples=10)  # doctest: +SKIP
+        >>> res = evaluate(load_default_model(), ClipDataset("corpus", split="val"))  # doctest: +SKIP
     """
     from tqdm import tqdm
 
@@ -245,7 +244,7 @@ def write_ablation_json(reports: Mapping[str, str | os.PathLike], path: str | os
     """Write the ablation rows (one object per row: name + each metric by name) as JSON; returns them.
 
     Example:
-        >>> # write_ablation_json({"full": "runs/eval_full", "w/o L_CDD": "runs/eval_nocdd"}, "docs/ablation.json")  # doctest: +SKIP
+        >>> write_ablation_json({"full": "runs/eval_full"}, "docs/ablation.json")  # doctest: +SKIP
     """
     rows = ablation_rows(read_reports(reports))
     atomic_write_text(path, json.dumps(rows, indent=2) + "\n", force)

@@ -22,12 +22,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import math
 import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import torch
 
@@ -299,7 +298,8 @@ def train(
         TrainResult with the validation history.
 
     Example:
-        >>> # train("runs/a", ClipDataset("corpus", ...), train_cfg=TrainConfig(steps=100))  # doctest: +SKIP
+        >>> from pets_usd.data import ClipDataset  # doctest: +SKIP
+        >>> train("runs/a", ClipDataset("corpus"), train_cfg=TrainConfig(steps=100))  # doctest: +SKIP
     """
     from tqdm import tqdm
 

@@ -36,7 +36,7 @@ def run(args) -> int:
     import sys
     from pathlib import Path
 
-    from pets_usd.errors import InputError, PetsError
+    from pets_usd.errors import InputError
     from pets_usd.model.config import ModelConfig
     from pets_usd.train import TrainConfig, open_clip_dataset, read_config_file, train
 
