@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from pets_usd.synth.corpus import CorpusConfig, build_corpus
@@ -104,3 +105,17 @@ def test_forced_rebuild_removes_stale_clips(tmp_path):
     assert sorted(p.name for p in (out / "shots").iterdir()) == ["room_0000_clip_00.usda"]
     assert not (out / "scenes" / "room_0001.usda").exists()
     assert (out / "notes.txt").read_text() == "mine"  # files that are not the corpus's are left alone
+
+
+def test_written_clips_keep_the_cat_out_of_the_furniture(tiny):
+    """The motions as read back from the USD shots, skinned with the full mesh, stay out of every box."""
+    from pets_usd.species.template import default_cat
+    from pets_usd.synth.checks import penetration_depth, skin
+    from pets_usd.synth.rooms import generate_room
+    from pets_usd.usd.animation import read_animation
+
+    cat = default_cat()
+    for i in range(2):
+        room = generate_room(np.random.default_rng([5, i]))  # the corpus's own draw for room i
+        m = read_animation(tiny / "shots" / f"room_{i:04d}_clip_00.usda")
+        assert penetration_depth(skin(cat, m), room.boxes()).max() <= 0.01
