@@ -29,8 +29,7 @@ COMMANDS: list[tuple[str, str]] = [
 ]
 
 
-class CLIError(Exception):
-    """A user-facing error: printed as one line, exit code 2."""
+from pets_usd.errors import CLIError  # noqa: E402,F401  (commands raise it; re-exported here)
 
 
 def _command_name(module: str) -> str:
@@ -75,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         return int(args.func(args) or 0)
-    except (PetsError, CLIError) as exc:
+    except PetsError as exc:
         print(f"pets-usd {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -34,7 +34,7 @@ class DemoConfig:
     seed: int = 0
     width: int = 320
     height: int = 240
-    spp: int = 12
+    spp: int = 8
     render: bool = True
     checkpoint: str | None = None
 
@@ -60,23 +60,22 @@ def sample_room(seed: int):
 
 
 def start_near_sofa(room, query, rng: np.random.Generator) -> np.ndarray:
-    """A valid floor start [x, y, z, yaw] (canonical) near the room's sofa, walking along it."""
+    """A valid floor start [x, y, z, yaw] (canonical) beside the room's sofa, facing the most open floor."""
     sofa = next(f for f in room.furniture if f.kind == "sofa")
     lo, hi = np.array(sofa.footprint.lo), np.array(sofa.footprint.hi)
-    centre = 0.5 * (lo + hi)
-    best = None
-    for dist in (0.35, 0.5, 0.7, 0.9):
-        for side in range(4):
-            normal = np.array([[0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0]][side], dtype=float)
-            half = 0.5 * (hi - lo)
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    best, best_free = None, -1.0
+    for dist in (0.35, 0.5, 0.7):
+        for normal in ([0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0]):
+            normal = np.array(normal, dtype=float)
             p = centre + normal * (np.abs(normal) @ half + dist)
             p[1] = 0.0
-            yaw = float(np.arctan2(normal[2], -normal[0]))  # walk parallel to the sofa's side
-            if query.check_start(p, yaw).ok:
-                best = np.array([p[0], 0.0, p[2], yaw])
-                break
-        if best is not None:
-            break
+            along = np.array([normal[2], 0.0, -normal[0]])
+            for yaw in np.arctan2([along[0], -along[0], normal[0]], [along[2], -along[2], normal[2]]):
+                if query.check_start(p, float(yaw)).ok:
+                    free = query.free_distance(p, float(yaw))
+                    if free > best_free:
+                        best, best_free = np.array([p[0], 0.0, p[2], float(yaw)]), free
     if best is None:
         cands = query.candidate_starts(16, rng)
         cands = cands[np.abs(cands[:, 1]) < 1e-6]

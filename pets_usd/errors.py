@@ -9,6 +9,10 @@ class PetsError(Exception):
     """Bad input or a failed operation, described in one line for the user."""
 
 
+class CLIError(PetsError):
+    """A bad command-line argument, described in one line."""
+
+
 class InputError(PetsError):
     """An input file is missing, unreadable or malformed.
 

@@ -98,6 +98,15 @@ class SceneQuery:
             return StartCheck(False, h, "the pet's footprint does not fit on the surface")
         return StartCheck(True, float(h))
 
+    def free_distance(self, position: np.ndarray, yaw: float, max_distance: float = 3.0) -> float:
+        """How far (metres, at most ``max_distance``) the pet can go straight ahead at mid-body height."""
+        fwd = np.array([np.sin(yaw), 0.0, np.cos(yaw)])
+        side = np.cross(UP, fwd)
+        mid = np.asarray(position, dtype=np.float64) + UP * (0.5 * self.height)
+        origins = np.stack([mid, mid + 0.06 * side, mid - 0.06 * side, mid - UP * 0.3 * self.height])
+        hits = self._first_hits(origins, np.tile(fwd, (len(origins), 1)))
+        return float(min(hits.min(), max_distance))
+
     def candidate_starts(self, count: int, rng: np.random.Generator, tries: int = 4000) -> np.ndarray:
         """Up to ``count`` valid start spots [N, 4] (x, y, z, yaw), area-weighted over support surfaces."""
         tris = self.mesh.triangles[self._support]

@@ -13,7 +13,7 @@ def add_parser(sub, name, help_text):
     p.add_argument("--seconds", type=float, default=6.0, help="length of each motion (default 6 s)")
     p.add_argument("--seed", type=int, default=0, help="generation seed (default 0)")
     p.add_argument("--res", default="320x240", metavar="WxH", help="preview size (default 320x240)")
-    p.add_argument("--spp", type=int, default=12, help="samples per pixel (default 12)")
+    p.add_argument("--spp", type=int, default=8, help="samples per pixel (default 8)")
     p.add_argument("--no-render", action="store_true", help="write the USD layers only")
     p.add_argument("--checkpoint", metavar="CKPT", help="checkpoint (default: the shipped one)")
     p.add_argument("--force", action="store_true", help="overwrite files of an earlier demo run")
