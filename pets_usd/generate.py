@@ -140,8 +140,8 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     for s in range(samples):
         rng = np.random.default_rng([seed, s])
         gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
-        pose = start.copy()
-        a0 = np.zeros((template.skeleton.num_joints, 3), dtype=np.float32)
+        pose, a0 = standing_start(template.skeleton, start)
+        a0 = a0.astype(np.float32)
         roots, arts = [pose[None]], [a0[None].astype(np.float64)]
         for _ in range(clips):
             t0 = time.perf_counter()
@@ -169,6 +169,25 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     if bar:
         bar.close()
     return motions
+
+
+def standing_start(skeleton, start_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The corpus's standing pose at ``start_pose`` (root on the support surface): root [4, 4], so3 [J, 3].
+
+    Clips in the training corpus start standing with the body lowered by the synth's standing
+    crouch and the legs bent to keep the paws flat on the surface; starting the same way keeps
+    generation inside the training distribution.
+    """
+    from pets_usd.synth.behaviours import STAND_CROUCH
+    from pets_usd.synth.legs import leg_chains, rest_ground_points, solve_legs
+
+    legs = leg_chains(skeleton)
+    ground = rest_ground_points(skeleton, legs) @ start_pose[:3, :3].T + start_pose[:3, 3]
+    root = start_pose.copy()
+    root[1, 3] -= STAND_CROUCH * skeleton.body_length / 0.45
+    paw_rot = np.repeat(start_pose[None, None, :3, :3], len(legs), 1)
+    so3 = solve_legs(skeleton, legs, root[None], np.zeros((1, skeleton.num_joints, 3)), ground[None], paw_rot)
+    return root, so3[0]
 
 
 def _orthonormal(m: np.ndarray) -> np.ndarray:
