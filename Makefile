@@ -12,7 +12,7 @@ install:
 	$(PIP) install -q -e ".[dev,fast]"
 
 demo: install
-	pets-usd demo -o $(DEMO_OUT) --force
+	$(PYTHON) -m pets_usd.cli demo -o $(DEMO_OUT) --force
 
 test: install
 	$(PYTHON) -m pytest -q -p no:cacheprovider
