@@ -58,6 +58,7 @@ def train_rate(cfg, steps: int, B: int = 16) -> float:
 
 
 def sample_latency(model, cond, n: int, repeats: int, sequential: bool = False) -> float:
+    model.sample(cond, n, torch.Generator().manual_seed(99))  # warm-up (allocator, oneDNN kernels for this shape)
     best = float("inf")
     for r in range(repeats):
         gen = torch.Generator().manual_seed(r)
