@@ -15,3 +15,20 @@ def random_motion(num_frames: int, num_joints: int = 25, seed: int = 0, scale: f
     root = make_rigid(axis_angle_to_matrix(rng.normal(0, 1, (num_frames, 3))), rng.normal(0, 1, (num_frames, 3)))
     labels = [("walk", "jump_up", "idle")[i * 3 // num_frames] for i in range(num_frames)]
     return Motion(30.0, root, so3, labels)
+
+
+def usd_skinned_world_points(stage, root_path: str, time: float) -> np.ndarray:
+    """UsdSkel's own skinning of the first skinned mesh under ``root_path``, in stage world space [V, 3]."""
+    from pxr import Usd, UsdGeom, UsdSkel
+
+    cache = UsdSkel.Cache()
+    root = UsdSkel.Root(stage.GetPrimAtPath(root_path))
+    cache.Populate(root, Usd.TraverseInstanceProxies())
+    binding = cache.ComputeSkelBindings(root, Usd.TraverseInstanceProxies())[0]
+    skel_query = cache.GetSkelQuery(binding.GetSkeleton())
+    query = binding.GetSkinningTargets()[0]
+    pts = UsdGeom.Mesh(query.GetPrim()).GetPointsAttr().Get(time)
+    if not query.ComputeSkinnedPoints(skel_query.ComputeSkinningTransforms(time), pts, time):
+        raise AssertionError(f"UsdSkel could not skin {query.GetPrim().GetPath()} at {time}")
+    world = np.array(UsdGeom.Xformable(root.GetPrim()).ComputeLocalToWorldTransform(time)).T
+    return np.asarray(pts, dtype=np.float64) @ world[:3, :3].T + world[:3, 3]

@@ -18,6 +18,7 @@ from pets_usd.model.motion_model import MotionModel
 from pets_usd.species.template import default_cat
 from pets_usd.usd.asset import write_cat_asset
 from pets_usd.usd.validate import validate_layer
+from tests.foundation_helpers import usd_skinned_world_points
 
 
 @pytest.fixture(scope="module")
@@ -55,19 +56,6 @@ def cli(*args):
     return subprocess.run([sys.executable, "-m", "pets_usd.cli", *map(str, args)], capture_output=True, text=True, timeout=300)
 
 
-def skinned_points_at(stage, root_path, t):
-    cache = UsdSkel.Cache()
-    root = UsdSkel.Root(stage.GetPrimAtPath(root_path))
-    cache.Populate(root, Usd.TraverseInstanceProxies())
-    binding = cache.ComputeSkelBindings(root, Usd.TraverseInstanceProxies())[0]
-    skel_query = cache.GetSkelQuery(binding.GetSkeleton())
-    query = binding.GetSkinningTargets()[0]
-    pts = UsdGeom.Mesh(query.GetPrim()).GetPointsAttr().Get(t)
-    assert query.ComputeSkinnedPoints(skel_query.ComputeSkinningTransforms(t), pts, t)
-    world = np.array(UsdGeom.Xformable(root.GetPrim()).ComputeLocalToWorldTransform(t)).T
-    return np.asarray(pts, dtype=np.float64) @ world[:3, :3].T + world[:3, 3]
-
-
 def test_generate_on_y_up_metre_room_validates_and_skins_every_frame(workdir, tmp_path):
     room = make_room(tmp_path / "room.usda")
     cfg = GenerateConfig(samples=2, seconds=1.5, seed=3, checkpoint=str(workdir / "ckpt"), use_cache=False)
@@ -82,7 +70,7 @@ def test_generate_on_y_up_metre_room_validates_and_skins_every_frame(workdir, tm
     for name in ("sample_0", "sample_1"):
         vset.SetVariantSelection(name)
         for t in range(46):
-            pts = skinned_points_at(stage, "/Shot/Cat", t)
+            pts = usd_skinned_world_points(stage, "/Shot/Cat", t)
             assert np.isfinite(pts).all()
     prov = stage.GetPrimAtPath("/Shot/Cat/Motion")
     assert prov.GetAttribute("pets:provenance:seed").Get() == 3
@@ -106,7 +94,7 @@ def test_z_up_centimetre_stage_cat_is_45cm_and_on_the_floor(workdir, tmp_path):
     result = generate(room, workdir / "cat.usda", tmp_path / "shot.usda", cfg, start="-50,20,0,45")
     stage = Usd.Stage.Open(str(result.shot))
     assert UsdGeom.GetStageUpAxis(stage) == "Z" and UsdGeom.GetStageMetersPerUnit(stage) == 0.01
-    pts = skinned_points_at(stage, "/Shot/Cat", 0)
+    pts = usd_skinned_world_points(stage, "/Shot/Cat", 0)
     # frame 0 is the rest pose at the start: paws on the floor (z = 0), head up, 45 cm nose to tail base
     assert abs(pts[:, 2].min()) < 0.5 and 30 < pts[:, 2].max() < 45
     skel = default_cat().skeleton

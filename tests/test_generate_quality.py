@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pxr import Usd, UsdGeom, UsdSkel
+from pxr import Usd
 
 from pets_usd.generate import GenerateConfig, generate
 from pets_usd.scene_metrics import paw_contact
@@ -15,6 +15,7 @@ from pets_usd.synth.rooms import generate_room, write_scene
 from pets_usd.usd.asset import write_cat_asset
 from pets_usd.usd.scene import read_scene_geometry
 from pets_usd.usd.validate import validate_layer
+from tests.foundation_helpers import usd_skinned_world_points
 
 
 @pytest.fixture(scope="module")
@@ -53,14 +54,5 @@ def test_layers_validate_and_skin_at_every_frame(generated):
         vset = stage.GetPrimAtPath("/Shot/Cat").GetVariantSets().GetVariantSet("motion")
         for name in vset.GetVariantNames():
             vset.SetVariantSelection(name)
-            cache = UsdSkel.Cache()
-            root = UsdSkel.Root(stage.GetPrimAtPath("/Shot/Cat"))
-            cache.Populate(root, Usd.TraverseInstanceProxies())
-            binding = cache.ComputeSkelBindings(root, Usd.TraverseInstanceProxies())[0]
-            skel_query = cache.GetSkelQuery(binding.GetSkeleton())
-            query = binding.GetSkinningTargets()[0]
-            mesh = UsdGeom.Mesh(query.GetPrim())
             for t in range(int(stage.GetStartTimeCode()), int(stage.GetEndTimeCode()) + 1):
-                pts = mesh.GetPointsAttr().Get(t)
-                assert query.ComputeSkinnedPoints(skel_query.ComputeSkinningTransforms(t), pts, t)
-                assert np.isfinite(np.asarray(pts)).all()
+                assert np.isfinite(usd_skinned_world_points(stage, "/Shot/Cat", t)).all()

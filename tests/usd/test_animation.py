@@ -11,7 +11,7 @@ from pets_usd.usd.schema import Provenance, read_provenance
 from pets_usd.usd.shot import write_shot
 from pets_usd.usd.stage import StageFrame
 from pets_usd.usd.validate import validate_layer
-from tests.foundation_helpers import random_motion
+from tests.foundation_helpers import random_motion, usd_skinned_world_points
 
 
 @pytest.fixture(scope="module")
@@ -72,19 +72,8 @@ def test_skinned_shot_on_z_up_cm_stage_lands_where_canonical_says(tmp_path, asse
     anim = write_animation(motion, tmp_path / "anim.usda", cat.skeleton, frame=frame)
     shot = _compose(tmp_path, anim, asset, frame)
     stage = Usd.Stage.Open(str(shot))
-    cache = UsdSkel.Cache()
-    root = UsdSkel.Root(stage.GetPrimAtPath("/Shot/Cat"))
-    cache.Populate(root, Usd.TraverseInstanceProxies())
-    binding = cache.ComputeSkelBindings(root, Usd.TraverseInstanceProxies())[0]
-    skel_query = cache.GetSkelQuery(binding.GetSkeleton())
-    query = binding.GetSkinningTargets()[0]
-    mesh = UsdGeom.Mesh(query.GetPrim())
     for t in range(3):
-        xf = skel_query.ComputeSkinningTransforms(t)
-        pts = mesh.GetPointsAttr().Get(t)
-        query.ComputeSkinnedPoints(xf, pts, t)
-        world = np.array(UsdGeom.Xformable(root.GetPrim()).ComputeLocalToWorldTransform(t)).T
-        usd_world = np.asarray(pts, dtype=np.float64) @ world[:3, :3].T + world[:3, 3]
+        usd_world = usd_skinned_world_points(stage, "/Shot/Cat", t)
         ours = pose_points(cat.skeleton, cat.points, cat.joint_indices, cat.joint_weights, motion.so3[t], motion.root[t])
         ours_stage = (frame.canonical_to_stage() @ np.c_[ours, np.ones(len(ours))].T).T[:, :3]
         assert np.abs(usd_world - ours_stage).max() < 1e-5 * 45  # 1e-5 of body length, in cm
