@@ -67,7 +67,7 @@ def run(args) -> int:
         resume=args.resume,
         force=args.force,
         progress=not args.quiet,
-        info={"data": os.path.abspath(args.data), "command": " ".join(["pets-usd", *sys.argv[1:]])},
+        info={"data": os.fspath(args.data), "command": " ".join(["pets-usd", *sys.argv[1:]])},
     )
     if int(os.environ.get("RANK", "0")) == 0:
         val = res.final_val
