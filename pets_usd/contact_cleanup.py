@@ -16,7 +16,16 @@ from pets_usd.scene_query import SceneQuery
 from pets_usd.skinning import joint_world_positions
 from pets_usd.species.quad import Skeleton
 
-STANCE_SPEED_MPS = 0.15
+STANCE_SPEED_MPS = 0.15  # a paw moving slower than this horizontally (m/s) is planted
+
+
+def horizontal_speeds(points: np.ndarray, fps: float) -> np.ndarray:
+    """Horizontal (x, z) speed [T, P] of points [T, P, 3] in m/s; frame 0 takes frame 1's."""
+    speed = np.zeros(points.shape[:2])
+    if len(points) > 1:
+        speed[1:] = np.linalg.norm(np.diff(points[..., [0, 2]], axis=0), axis=-1) * fps
+        speed[0] = speed[1]
+    return speed
 
 
 def _smooth(x: np.ndarray, sigma: float) -> np.ndarray:
@@ -49,10 +58,7 @@ def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton:
     sole = paws[..., 1] - skeleton.rest_positions[paws_idx, 1]
     flat = paws.reshape(-1, 3)
     support = query.support_height(flat[:, [0, 2]], flat[:, 1] + search).reshape(t, p)
-    speed = np.zeros((t, p))
-    if t > 1:
-        speed[1:] = np.linalg.norm(np.diff(paws[..., [0, 2]], axis=0), axis=-1) * fps
-        speed[0] = speed[1]
+    speed = horizontal_speeds(paws, fps)
     gap = support - sole  # > 0: the sole is below the surface
     planted = (speed < STANCE_SPEED_MPS) & np.isfinite(gap)
     offset = np.full(t, np.nan)
@@ -92,10 +98,7 @@ def plant_paws(root: np.ndarray, so3: np.ndarray, fps: float, skeleton: Skeleton
     ground[..., 1] = paws[..., 1] - skeleton.rest_positions[paw_idx, 1]
     flat = paws.reshape(-1, 3)
     support = query.support_height(flat[:, [0, 2]], flat[:, 1] + search).reshape(t, len(legs))
-    speed = np.zeros((t, len(legs)))
-    if t > 1:
-        speed[1:] = np.linalg.norm(np.diff(paws[..., [0, 2]], axis=0), axis=-1) * fps
-        speed[0] = speed[1]
+    speed = horizontal_speeds(paws, fps)
     planted = ((speed < STANCE_SPEED_MPS) & np.isfinite(support)).astype(np.float64)
     k = np.ones(2 * blend_frames + 1) / (2 * blend_frames + 1)
     weight = np.stack([np.clip(np.convolve(np.pad(planted[:, i], blend_frames, mode="edge"), k, mode="valid") * 1.5, 0, 1)

@@ -10,12 +10,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pets_usd.contact_cleanup import STANCE_SPEED_MPS, horizontal_speeds
 from pets_usd.motion import Motion
 from pets_usd.scene_query import SceneQuery
 from pets_usd.species.template import CatTemplate
 from pets_usd.usd.scene import SceneMesh
 
-STANCE_SPEED_MPS = 0.15  # a paw moving slower than this horizontally is planted
 
 
 @dataclass(frozen=True)
@@ -40,10 +40,7 @@ def paw_contact(motion: Motion, template: CatTemplate, query: SceneQuery) -> Con
     a paw in flight moves faster than :data:`STANCE_SPEED_MPS`; labelled jump frames are excluded too)."""
     joints = motion.joint_positions(template.skeleton)  # [T, J, 3]
     paws = joints[:, list(template.skeleton.paw_joints)]  # [T, 4, 3]
-    vel = np.zeros(paws.shape[:2])
-    vel[1:] = np.linalg.norm(np.diff(paws[..., [0, 2]], axis=0), axis=-1) * motion.fps
-    vel[0] = vel[1] if len(vel) > 1 else 0.0
-    stance = vel < STANCE_SPEED_MPS
+    stance = horizontal_speeds(paws, motion.fps) < STANCE_SPEED_MPS
     stance &= ~motion.jump_mask()[:, None]
     if not stance.any():
         return ContactReport(0.0, float("nan"), float("nan"), float("nan"), float("nan"))

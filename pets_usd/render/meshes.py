@@ -24,6 +24,7 @@ import numpy as np
 from pxr import Gf, Usd, UsdGeom, UsdShade, UsdSkel
 
 from pets_usd.errors import InputError
+from pets_usd.geometry.mesh import vertex_normals
 
 log = logging.getLogger(__name__)
 
@@ -45,18 +46,6 @@ def transform_normals(normals: np.ndarray, m_row: np.ndarray) -> np.ndarray:
     inv = np.linalg.inv(m_row[:3, :3])
     n = normals @ inv.T
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-
-
-def vertex_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """Area-weighted smooth normals [N, 3] of points [N, 3] over triangles [F, 3]."""
-    p0, p1, p2 = (points[triangles[:, i]] for i in range(3))
-    fn = np.cross(p1 - p0, p2 - p0)
-    idx = triangles.reshape(-1)
-    rep = np.repeat(fn, 3, axis=0)
-    n = np.stack([np.bincount(idx, weights=rep[:, k], minlength=len(points)) for k in range(3)], axis=1)
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    n = np.where(length > 1e-20, n / np.maximum(length, 1e-30), np.array([0.0, 1.0, 0.0]))
-    return n
 
 
 def triangulate(counts: np.ndarray, indices: np.ndarray, holes: np.ndarray | None = None, left_handed: bool = False):

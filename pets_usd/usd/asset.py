@@ -18,6 +18,7 @@ import numpy as np
 from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdShade, UsdSkel, Vt
 
 from pets_usd.errors import InputError
+from pets_usd.geometry.mesh import fan_triangulate, vertex_normals
 from pets_usd.species.quad import Skeleton
 from pets_usd.species.template import CatTemplate
 from pets_usd.usd.schema import (
@@ -209,13 +210,13 @@ def read_cat_asset(path_or_stage, root_path: str | None = None) -> CatTemplate:
     indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(), dtype=np.int64)
     if len(points) == 0 or len(counts) == 0 or not np.isfinite(points).all():
         raise InputError(source, f"{mesh.GetPath()}: empty or non-finite mesh")
-    faces = _triangulate(counts, indices)
+    faces = fan_triangulate(counts, indices)
     if faces.size and (faces.max() >= len(points) or faces.min() < 0):
         raise InputError(source, f"{mesh.GetPath()}: face indices out of range")
     xform = np.array(query.GetGeomBindTransform()).T
     points = points @ xform[:3, :3].T + xform[:3, 3]
     normals_attr = mesh.GetNormalsAttr().Get()
-    normals = np.asarray(normals_attr, dtype=np.float32) if normals_attr is not None and len(normals_attr) == len(points) else _vertex_normals(points, faces)
+    normals = np.asarray(normals_attr, dtype=np.float32) if normals_attr is not None and len(normals_attr) == len(points) else vertex_normals(points, faces).astype(np.float32)
     st = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("st")
     uvs = np.asarray(st.Get(), dtype=np.float32) if st and st.HasValue() and len(st.Get()) == len(points) else np.zeros((len(points), 2), np.float32)
     ji = query.GetJointIndicesPrimvar().Get()
@@ -235,24 +236,3 @@ def read_cat_asset(path_or_stage, root_path: str | None = None) -> CatTemplate:
     w = np.take_along_axis(w, order, 1)
     w = w / np.maximum(w.sum(1, keepdims=True), 1e-12)
     return CatTemplate(skeleton, points, faces.astype(np.int32), normals, uvs, idx, w.astype(np.float32))
-
-
-def _triangulate(counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
-    """Fan-triangulate polygons -> [F, 3]."""
-    if (counts == 3).all():
-        return indices.reshape(-1, 3)
-    tris = []
-    start = 0
-    for c in counts:
-        for i in range(1, c - 1):
-            tris.append((indices[start], indices[start + i], indices[start + i + 1]))
-        start += c
-    return np.array(tris, dtype=np.int64).reshape(-1, 3)
-
-
-def _vertex_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    fn = np.cross(points[faces[:, 1]] - points[faces[:, 0]], points[faces[:, 2]] - points[faces[:, 0]])
-    vn = np.zeros_like(points)
-    for k in range(3):
-        np.add.at(vn, faces[:, k], fn)
-    return (vn / np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)).astype(np.float32)

@@ -16,6 +16,7 @@ import numpy as np
 from pxr import Usd, UsdGeom, UsdSkel
 
 from pets_usd.errors import InputError
+from pets_usd.geometry.mesh import fan_triangulate
 from pets_usd.usd.stage import StageFrame
 
 _PURPOSES = (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)
@@ -141,13 +142,7 @@ def _mesh_triangles(prim: Usd.Prim, time, source: str) -> tuple[np.ndarray, np.n
         raise InputError(source, f"{prim.GetPath()}: face vertex index out of range")
     if not np.isfinite(pts).all():
         raise InputError(source, f"{prim.GetPath()}: non-finite points")
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    tris = []
-    for n in np.unique(counts):
-        sel = starts[counts == n]
-        for k in range(1, n - 1):
-            tris.append(np.stack([idx[sel], idx[sel + k], idx[sel + k + 1]], 1))
-    faces = np.concatenate(tris)
+    faces = fan_triangulate(counts, idx)
     if mesh.GetOrientationAttr().Get(time) == UsdGeom.Tokens.leftHanded:
         faces = faces[:, ::-1]
     return pts, faces

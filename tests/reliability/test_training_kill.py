@@ -13,11 +13,10 @@ import time
 import pytest
 from safetensors.torch import load_file
 
-CONFIG = {
-    "model": {"num_steps": 16, "pointnet_widths": [16, 32], "code_dim": 16, "channels": 16, "hidden": 32, "time_dim": 16,
-              "latent_trajectory": 8, "latent_articulation": 8, "num_bg_points": 256, "num_limb_points": 64},
-    "train": {"steps": 40, "batch_size": 4, "val_every": 1000, "checkpoint_every": 5, "augment_draws": 1},
-}
+from tests.test_train import TINY_JSON
+
+CONFIG = {"model": TINY_JSON["model"],
+          "train": {"steps": 40, "batch_size": 4, "val_every": 1000, "checkpoint_every": 5, "augment_draws": 1}}
 
 
 @pytest.fixture(scope="module")
