@@ -39,7 +39,7 @@ from pets_usd.model.motion_model import MotionModel
 log = logging.getLogger(__name__)
 
 BATCH_KEYS = ("p_bg", "p_limb", "d_fg", "g", "dg", "a", "jump", "labels")
-LOSS_KEYS = ("loss", "recon_dg", "path", "kl_g", "cdd", "recon_a", "kl_a")
+LOSS_KEYS = ("loss", "recon_dg", "path", "kl_g", "cdd", "cdd_prior", "recon_a", "kl_a")
 
 
 @dataclass
@@ -166,14 +166,15 @@ def make_batch(draws: Sequence[Mapping[str, torch.Tensor]], items: Sequence[tupl
     return {k: torch.stack([draws[e % len(draws)][k][i] for e, i in items]) for k in keys}
 
 
-def latent_noise(model_cfg: ModelConfig, seed: int, step: int, positions: Sequence[int]) -> tuple[torch.Tensor, torch.Tensor]:
-    """Reparameterisation noise [b, Z_G], [b, Z_A] for the samples at ``positions``."""
-    eg, ea = [], []
+def latent_noise(model_cfg: ModelConfig, seed: int, step: int, positions: Sequence[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Reparameterisation noise [b, Z_G], [b, Z_A] and prior draws [b, Z_G] for the samples at ``positions``."""
+    eg, ea, zp = [], [], []
     for pos in positions:
         g = sample_generator(seed, step, pos, 1)
         eg.append(torch.randn(model_cfg.latent_trajectory, generator=g))
         ea.append(torch.randn(model_cfg.latent_articulation, generator=g))
-    return torch.stack(eg), torch.stack(ea)
+        zp.append(torch.randn(model_cfg.latent_trajectory, generator=sample_generator(seed, step, pos, 2)))
+    return torch.stack(eg), torch.stack(ea), torch.stack(zp)
 
 
 # ---- distributed --------------------------------------------------------------------------------
@@ -369,8 +370,8 @@ def train(
         items = global_batch(step, train_cfg.batch_size, n, train_cfg.seed)
         batch = make_batch(draws, [items[p] for p in positions])
         batch = {k: v.to(dist_info.device) for k, v in batch.items()}
-        eps_g, eps_a = latent_noise(model_cfg, train_cfg.seed, step, positions)
-        out = net(batch, eps_g.to(dist_info.device), eps_a.to(dist_info.device))
+        eps_g, eps_a, z_prior = (x.to(dist_info.device) for x in latent_noise(model_cfg, train_cfg.seed, step, positions))
+        out = net(batch, eps_g, eps_a, z_prior)
         opt.zero_grad(set_to_none=True)
         out["loss"].backward()
         if train_cfg.grad_clip > 0:
@@ -378,7 +379,7 @@ def train(
         opt.step()
         last = {k: float(out[k].detach()) for k in LOSS_KEYS}
         bar.update(1)
-        bar.set_postfix(loss=f"{last['loss']:.3f}", cdd=f"{last['cdd']:.4f}")
+        bar.set_postfix(loss=f"{last['loss']:.3f}", cdd=f"{last['cdd']:.3f}", cdd_prior=f"{last['cdd_prior']:.3f}")
         done = step + 1
         if done % train_cfg.val_every == 0 or done == train_cfg.steps:
             entry = {"step": done, "seconds": round(time.perf_counter() - t0, 2), "train": last}

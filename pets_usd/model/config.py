@@ -47,6 +47,13 @@ class ModelConfig:
     kl_trajectory: float = 1e-2
     kl_articulation: float = 1e-4
     cdd_weight: float = 0.1
+    # L_CDD is measured in this unit before its weight. The paper does not state its units; in
+    # metres the term is ~100x weaker than the path L1 and changed nothing measurable.
+    cdd_unit_m: float = 0.01
+    # Also apply L_CDD to one trajectory decoded from a prior draw z ~ N(0, I) per clip (same
+    # formula, same ground-truth Chamfer per frame). Evaluation and generation sample the prior;
+    # the posterior reconstruction alone leaves the prior's paths free to float.
+    cdd_on_prior: bool = True
     path_weight: float = 1.0  # L1 on accumulated root translations (metres / path_scale_m)
     path_scale_m: float = 0.1
     cdd_limb_points: int = 32  # limb points used by L_CDD (strided subset, for CPU speed)
@@ -86,6 +93,8 @@ class ModelConfig:
         for name in ("time_dim", "code_dim", "channels", "hidden", "latent_trajectory", "latent_articulation"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive")
+        if self.cdd_unit_m <= 0:
+            raise ValueError("cdd_unit_m must be positive")
         if self.time_dim % 2:
             raise ValueError("time_dim must be even")
 

@@ -88,17 +88,26 @@ class MotionModel(nn.Module):
         return points[:, :: max(1, points.shape[1] // k)][:, :k]
 
     # ---- training -----------------------------------------------------------------------------
-    def forward(self, batch: Mapping[str, Tensor], eps_g: Tensor | None = None, eps_a: Tensor | None = None) -> dict[str, Tensor]:
+    def forward(
+        self,
+        batch: Mapping[str, Tensor],
+        eps_g: Tensor | None = None,
+        eps_a: Tensor | None = None,
+        z_prior: Tensor | None = None,
+    ) -> dict[str, Tensor]:
         """Loss terms for a batch (see the batch contract in pets_usd.data).
 
         Args:
             batch: "p_bg" [B, N_bg, 3], "p_limb" [B, N_limb, 3], "d_fg" [B, 1], "g" [B, T+1, 4, 4],
                 "a" [B, T+1, J, 3] (and "dg" [B, T, 9]; recomputed from "g" if absent).
             eps_g, eps_a: reparameterisation noise [B, Z_G], [B, Z_A]; None uses the posterior mean.
+            z_prior: prior draws [B, Z_G] for the prior floating term (``cfg.cdd_on_prior``); None
+                uses the prior mean (zeros).
 
         Returns:
             dict with "loss" (scalar) and per-term batch means ("recon_dg", "path", "kl_g", "cdd",
-            "recon_a", "kl_a"), plus "g_pred" [B, T+1, 4, 4] and "a_pred" [B, T+1, J, 3].
+            "cdd_prior", "recon_a", "kl_a"; the two floating terms in ``cfg.cdd_unit_m``), plus
+            "g_pred" [B, T+1, 4, 4] and "a_pred" [B, T+1, J, 3].
         """
         cfg = self.cfg
         g, a = batch["g"], batch["a"]
@@ -114,17 +123,17 @@ class MotionModel(nn.Module):
         path = l1(g_pred[:, 1:, :3, 3], g[:, 1:, :3, 3]) / cfg.path_scale_m
         kl_g = kl_normal(mu_g, lv_g)
         loss_g = recon_dg + cfg.path_weight * path + cfg.kl_trajectory * kl_g
+        cdd = cdd_prior = torch.zeros(B, device=g.device)
         if cfg.use_cdd:
-            cdd = floating_loss(
-                g,
-                g_pred,
-                self._strided_subset(batch["p_limb"], cfg.cdd_limb_points),
-                self._strided_subset(batch["p_bg"], cfg.cdd_bg_points),
-                cfg.cdd_frame_stride,
-            )
+            p_limb = self._strided_subset(batch["p_limb"], cfg.cdd_limb_points)
+            p_bg = self._strided_subset(batch["p_bg"], cfg.cdd_bg_points)
+            cdd = floating_loss(g, g_pred, p_limb, p_bg, cfg.cdd_frame_stride) / cfg.cdd_unit_m
             loss_g = loss_g + cfg.cdd_weight * cdd
-        else:
-            cdd = torch.zeros(B, device=g.device)
+            if cfg.cdd_on_prior:
+                z0 = torch.zeros_like(mu_g) if z_prior is None else z_prior
+                g_prior = compose_steps(g[:, 0], self._denorm_dg(self.trajectory.decode(z0, cond)))
+                cdd_prior = floating_loss(g, g_prior, p_limb, p_bg, cfg.cdd_frame_stride) / cfg.cdd_unit_m
+                loss_g = loss_g + cfg.cdd_weight * cdd_prior
         # articulation VAE, conditioned on the ground-truth trajectory (teacher forcing)
         J3 = cfg.num_joints * 3
         a_flat = a.reshape(B, a.shape[1], J3)
@@ -145,6 +154,7 @@ class MotionModel(nn.Module):
             "path": path.mean(),
             "kl_g": kl_g.mean(),
             "cdd": cdd.mean(),
+            "cdd_prior": cdd_prior.mean(),
             "recon_a": recon_a.mean(),
             "kl_a": kl_a.mean(),
             "g_pred": g_pred,

@@ -94,10 +94,10 @@ def test_motion_model_forward_all_terms_and_grads():
     m = MotionModel(cfg)
     b = stack([synthetic_clip(i) for i in range(4)])
     m.set_statistics(b["dg"], b["a"])
-    out = m(b, torch.randn(4, cfg.latent_trajectory), torch.randn(4, cfg.latent_articulation))
-    for k in ("loss", "recon_dg", "path", "kl_g", "cdd", "recon_a", "kl_a"):
+    out = m(b, torch.randn(4, cfg.latent_trajectory), torch.randn(4, cfg.latent_articulation), torch.randn(4, cfg.latent_trajectory))
+    for k in ("loss", "recon_dg", "path", "kl_g", "cdd", "cdd_prior", "recon_a", "kl_a"):
         assert out[k].dim() == 0 and torch.isfinite(out[k]), k
-    assert out["cdd"] > 0
+    assert out["cdd"] > 0 and out["cdd_prior"] > 0
     assert out["g_pred"].shape == b["g"].shape and out["a_pred"].shape == b["a"].shape
     assert torch.equal(out["a_pred"][:, 0], b["a"][:, 0])
     _grads_flow(m, out["loss"])
@@ -119,3 +119,27 @@ def test_sample_shapes_start_pose_and_determinism():
     assert torch.allclose(r @ r.transpose(-1, -2), torch.eye(3).expand_as(r), atol=1e-4)
     g3, _ = m.sample(cond, 5, torch.Generator().manual_seed(4))
     assert not torch.equal(g1, g3)
+
+
+def test_floating_terms_unit_and_prior_draw():
+    b = stack([synthetic_clip(i) for i in range(4)])
+    eps = (torch.randn(4, 8), torch.randn(4, 8), torch.randn(4, 8))
+    outs = {}
+    for name, kw in {"cm": {}, "m": {"cdd_unit_m": 1.0}, "off": {"use_cdd": False}, "posterior": {"cdd_on_prior": False}}.items():
+        torch.manual_seed(0)
+        m = MotionModel(tiny_config(**kw))
+        m.set_statistics(b["dg"], b["a"])
+        outs[name] = m(b, *eps)
+    # the same network measured in cm and in m: a factor 100, for both floating terms
+    assert torch.allclose(outs["cm"]["cdd"], 100 * outs["m"]["cdd"], rtol=1e-5)
+    assert torch.allclose(outs["cm"]["cdd_prior"], 100 * outs["m"]["cdd_prior"], rtol=1e-5)
+    # the prior draw decodes a different trajectory than the posterior sample
+    assert outs["cm"]["cdd_prior"] > 0 and not torch.isclose(outs["cm"]["cdd_prior"], outs["cm"]["cdd"])
+    assert outs["off"]["cdd"] == 0 and outs["off"]["cdd_prior"] == 0
+    assert outs["posterior"]["cdd_prior"] == 0 and outs["posterior"]["cdd"] > 0
+    # the prior term alone reaches the trajectory decoder
+    m = MotionModel(tiny_config())
+    m.set_statistics(b["dg"], b["a"])
+    m(b, *eps)["cdd_prior"].backward()
+    assert m.trajectory.dec_out.weight.grad.abs().sum() > 0
+    assert all(p.grad is None or p.grad.abs().sum() == 0 for p in m.articulation.parameters())
