@@ -8,22 +8,31 @@ The paper animates unseen cat meshes; a user's mesh comes with no skeleton. The 
 2. Scale: ``units`` keeps the mesh's real size; without it the mesh is scaled so the
    fitted skeleton is ``body_length`` (0.45 m) from nose to tail base.
 3. A voxel grid of the interior (ray-parity inside test) and its Euclidean distance
-   transform give the medial structure. Legs are the four connected regions of the
-   horizontal slices below the belly; each leg's medial line is the centroid of its
-   slice region per height, its radius the distance field along it. On that line: the
-   paw joint at the paw (front paws pushed forward by a paw radius), wrist/ankle two paw
-   radii above the sole, elbow/knee between them and the shoulder/hip (halfway in front,
-   40% behind), the shoulder/hip above the leg's top at about the spine's height.
+   transform give the medial structure. Legs: going up the horizontal slices, each
+   region that touches nothing below starts a tube (a paw, a raised paw higher up) and
+   the tube ends where it meets another leg or the body; the tallest tube in each
+   quadrant is a leg. Each leg is followed as a tube from the body to its far end
+   (cross-sections = level sets of the geodesic distance from where it leaves the body),
+   so a raised, bent or reaching leg is measured along itself. A standing leg (down to
+   the floor): the paw half a paw radius above the sole (front paws pushed forward by a
+   paw radius), the wrist/ankle two paw radii above it; a raised leg: the same along its
+   medial curve from its far end (the wrist/ankle-to-paw length of its standing partner).
+   One paw radius for both sides. The elbow/knee on the medial curve at a fraction of the
+   arc length from the shoulder/hip to the wrist/ankle (halfway in front, 60% behind);
+   the shoulder/hip above where the leg leaves the body at about the spine's height.
    Spine joints sit on the ridge of the distance field in the mirror plane at the
    template's fractions of the way from the tail base (where the torso's cross-section
    behind the hips falls below a quarter of its maximum) to the head joint (the thickest
-   point of the upper front); tail joints at even arc lengths along the tail's geodesic
-   centre line from the base to the farthest voxel.
+   point of the upper front). The tail is followed as a tube from the base to its tip
+   (a curled tail round its curl); its joints at even arc lengths (the template's tail
+   spacing), tail5 half a link short of the tip (its bone covers the rest).
 4. Symmetry: left and mirrored right joints are averaged, spine and tail joints put in
-   the mirror plane. Where the mesh itself is not symmetric and a mirrored pair would
-   leave the volume, the pair moves towards that side's own estimate until both are
-   inside (else each side keeps its own); any joint still outside moves to the nearest
-   voxel well inside (never onto its parent).
+   the mirror plane. A leg pair is mirrored as a whole or not at all: where the two legs
+   are posed differently (a raised paw, one leg reaching back), each keeps its own
+   joints (a joint of such a leg that is outside moves back along its link). Where a
+   mirrored pair would leave the volume, the pair moves towards that side's own
+   estimate until both are inside (else each side keeps its own); any joint still
+   outside moves to the nearest voxel well inside (never onto its parent).
 5. Skin weights as the template's: Gaussian bones (radii from the distance field at
    each bone) and softmax of their Mahalanobis distances, top-k.
 
@@ -47,6 +56,12 @@ _AXES = {"+x": (0, 1.0), "-x": (0, -1.0), "+y": (1, 1.0), "-y": (1, -1.0), "+z":
 
 # Spine joints as fractions of the way from the tail base to the head joint (the template's).
 _SPINE_F = (0.37, 0.56, 0.78)
+# Tail links tail1-tail2 ... tail4-tail5 as relative arc lengths along the tail's medial
+# curve: the template's (Lab4D's quad) spacing, even.
+_TAIL_LINKS = (1.0, 1.0, 1.0, 1.0)
+# The tail beyond tail5, in tail5-links: a leaf bone continues its link by half its length
+# (species.bones), so the tip is half a link past tail5.
+_TAIL_TIP = 0.5
 
 
 @dataclass
@@ -158,78 +173,251 @@ def _orientation(points: np.ndarray, up: str, forward: str | None, mesh_for_volu
     return r_yaw @ r_up
 
 
-def _leg_tracks(grid: _Grid, y0: float, height: float):
-    """Per leg (LF, RF, LH, RH): list of (y, centroid [3], radius) from the bottom up; belly y; found flag."""
-    from scipy.ndimage import label
+_NEIGHBOURS = np.array([d for d in np.ndindex(3, 3, 3) if d > (1, 1, 1)]) - 1  # 13 half-directions of 26
+
+
+def _geodesic(grid: _Grid, vox: np.ndarray, sources: np.ndarray) -> np.ndarray:
+    """Distances through the voxels ``vox`` [N, 3] (26-connected) from the ``sources`` (bool [N] or indices)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    lo = vox.min(0)
+    shape = vox.max(0) - lo + 1
+    lookup = -np.ones(tuple(shape), dtype=np.int64)
+    lookup[tuple((vox - lo).T)] = np.arange(len(vox))
+    rows, cols, w = [], [], []
+    for d in _NEIGHBOURS:
+        nb = vox - lo + d
+        ok = (nb >= 0).all(1) & (nb < shape).all(1)
+        tgt = np.full(len(vox), -1)
+        tgt[ok] = lookup[tuple(nb[ok].T)]
+        m = tgt >= 0
+        rows.append(np.flatnonzero(m))
+        cols.append(tgt[m])
+        w.append(np.full(m.sum(), np.linalg.norm(d) * grid.pitch))
+    rows, cols, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(w)
+    g = coo_matrix((w, (rows, cols)), shape=(len(vox), len(vox))).tocsr()
+    src = np.flatnonzero(sources) if sources.dtype == bool else np.asarray(sources)
+    return dijkstra(g, directed=False, indices=src, min_only=True)
+
+
+def _tube_track(grid: _Grid, vox: np.ndarray, sources: np.ndarray):
+    """The medial curve of a tube of voxels, followed from its ``sources`` end to its far end.
+
+    The cross-sections are the level sets of the geodesic distance from the sources
+    (for a straight tube, the slices across it, whatever its direction; a bent or raised
+    limb is followed round its bend), one per voxel of distance.
+
+    Returns:
+        list of (distance, centroid [3], radius) from the sources outwards.
+    """
+    t = _geodesic(grid, vox, sources)
+    ok = np.isfinite(t)
+    vox, t = vox[ok], t[ok]
+    pts = grid.point(vox)
+    d = grid.dist[tuple(vox.T)]
+    b = np.floor(t / grid.pitch + 0.5).astype(int)
+    track = []
+    for k in np.unique(b):
+        m = b == k
+        track.append((k * grid.pitch, pts[m].mean(0), float(d[m].max())))
+    return track
+
+
+def _arc(line: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+
+
+def _along(line: np.ndarray, arc: np.ndarray, s: float) -> np.ndarray:
+    """The point at arc length ``s`` on a polyline (clamped to its ends)."""
+    s = float(np.clip(s, 0.0, arc[-1]))
+    return np.array([np.interp(s, arc, line[:, a]) for a in range(3)])
+
+
+def _smooth(line: np.ndarray, passes: int = 1) -> np.ndarray:
+    """Moving average over three points, ends kept (takes the voxel staircase out of a medial line)."""
+    line = line.copy()
+    for _ in range(passes):
+        if len(line) >= 3:
+            line[1:-1] = (line[:-2] + line[1:-1] + line[2:]) / 3
+    return line
+
+
+def _leg_voxels(grid: _Grid, y0: float, height: float):
+    """The voxels of each leg, each followed up from its own lowest point as a tube of the horizontal slices.
+
+    Going up the slices, a region that touches no region of the slice below starts a tube
+    (a paw; a raised paw starts higher up), a region touching one tube extends it, and where
+    regions of two or more tubes join, those tubes end: a leg ends where it meets another
+    leg or the body. A tube that splits going up hands its voxels to the branches on
+    their sides. The legs are the tallest ended tube in each quadrant (left/right of the
+    mirror plane, in front of/behind the middle of the volume).
+
+    Returns:
+        ({"LF"|"RF"|"LH"|"RH": int [N, 3] voxel indices}, y_belly, found).
+    """
+    from scipy.ndimage import binary_dilation, label
 
     xs = grid.origin[0] + np.arange(grid.shape[0]) * grid.pitch
     zs = grid.origin[2] + np.arange(grid.shape[2]) * grid.pitch
     xx, zz = np.meshgrid(xs, zs, indexing="ij")
-    j0 = grid.y_level(y0)
-    j_top = grid.y_level(y0 + 0.65 * height)
-    levels = []
-    for j in range(j0, j_top + 1):
-        sl = grid.inside[:, j, :]
-        lab, n = label(sl)
-        comps = []
-        for k in range(1, n + 1):
-            m = lab == k
-            if m.sum() >= 2:
-                comps.append(m)
-        levels.append((j, comps))
-    # belly: the top of the first run of levels (from the bottom) with >= 4 regions
-    run = [j for j, comps in levels if len(comps) >= 4]
-    found = len(run) >= 2
-    if found:
-        j_belly = run[0]
-        for j in run[1:]:
-            if j == j_belly + 1:
-                j_belly = j
-            else:
-                break
-    else:
-        j_belly = grid.y_level(y0 + 0.35 * height)
     body_x = 0.0
-    all_pts = np.argwhere(grid.inside)
-    body_z = float(grid.point(all_pts)[:, 2].mean())
-    tracks: dict[str, list] = {k: [] for k in ("LF", "RF", "LH", "RH")}
-    for j, comps in levels:
-        if j > j_belly:
-            break
-        sl = grid.inside[:, j, :]
-        if found and len(comps) >= 4:
-            comps = sorted(comps, key=lambda m: -m.sum())[:4]
-            groups = {}
-            for m in comps:
-                cx, cz = xx[m].mean(), zz[m].mean()
-                key = ("L" if cx > body_x else "R") + ("F" if cz > body_z else "H")
-                groups.setdefault(key, []).append(m)
-            if len(groups) != 4:
-                continue
-            masks = {k: v[0] for k, v in groups.items()}
+    body_z = float(grid.point(np.argwhere(grid.inside))[:, 2].mean())
+    j0, j_top = grid.y_level(y0), grid.y_level(y0 + 0.65 * height)
+    near = np.ones((3, 3), bool)  # 26-connected between slices
+    tubes: list[dict] = []  # levels: [(j, mask)], open: still growing
+    for j in range(j0, j_top + 1):
+        lab, n = label(grid.inside[:, j, :])
+        comps = [lab == k for k in range(1, n + 1)]
+        comps = [c for c in comps if c.sum() >= 2]
+        open_tubes = [t for t in tubes if t["open"]]
+        grown = [binary_dilation(t["levels"][-1][1], near) for t in open_tubes]
+        touch = [[i for i, g in enumerate(grown) if (g & c).any()] for c in comps]
+        count = np.bincount([i for tt in touch for i in tt], minlength=len(open_tubes))
+        for c, tt in zip(comps, touch):
+            if len(tt) == 0:
+                tubes.append({"levels": [(j, c)], "open": True})
+            elif len(tt) == 1 and count[tt[0]] == 1:
+                open_tubes[tt[0]]["levels"].append((j, c))
+            elif len(tt) == 1:  # a tube splitting going up: this branch takes its side of the voxels
+                parent = open_tubes[tt[0]]
+                branches = [cc for cc, t2 in zip(comps, touch) if t2 == tt]
+                me = next(i for i, cc in enumerate(branches) if cc is c)
+                centres = np.array([[xx[cc].mean(), zz[cc].mean()] for cc in branches])
+                mine = []
+                for jj, mm in parent["levels"]:
+                    ik = np.argwhere(mm)
+                    q = np.stack([xs[ik[:, 0]], zs[ik[:, 1]]], 1)
+                    side = np.linalg.norm(q[:, None] - centres[None], axis=2).argmin(1) == me
+                    sub = np.zeros_like(mm)
+                    sub[ik[side, 0], ik[side, 1]] = True
+                    if sub.any():
+                        mine.append((jj, sub))
+                tubes.append({"levels": mine + [(j, c)], "open": True, "split": parent,
+                              "body": parent.get("body", False)})
+            else:  # tubes join: they end here; the joined region goes on as the body
+                for i in tt:
+                    open_tubes[i]["open"] = False
+                    open_tubes[i]["top"] = j - 1
+                tubes.append({"levels": [(j, c)], "open": True, "body": True})
+        for i, t in enumerate(open_tubes):
+            if count[i] == 0 and t["open"]:  # nothing above: a tube ending on its own (a bump)
+                t["open"] = False
+                t["top"] = j - 1
+        for t in tubes:
+            if "split" in t and t["split"]["open"]:
+                t["split"]["open"] = False
+                t["split"]["dead"] = True
+    voxels, tops, ranks = {}, {}, {}
+    for t in tubes:
+        if t["open"] or t.get("body") or t.get("dead") or len(t["levels"]) < 2:
+            continue
+        ik = np.concatenate([np.stack([np.argwhere(m)[:, 0], np.full(m.sum(), jj), np.argwhere(m)[:, 1]], 1)
+                             for jj, m in t["levels"]])
+        top_mask = t["levels"][-1][1]
+        key = ("L" if xx[top_mask].mean() > body_x else "R") + ("F" if zz[top_mask].mean() > body_z else "H")
+        rank = (len(t["levels"]), len(ik))  # the tallest, then the largest: a leg, not a bump under the belly
+        if key not in voxels or rank > ranks[key]:
+            voxels[key], tops[key], ranks[key] = ik, t["top"], rank
+    found = len(voxels) == 4
+    if found:
+        j_belly = int(np.median(list(tops.values())))  # one raised or odd leg does not move it
+    else:  # the four quadrants of the slices below the belly
+        j_belly = grid.y_level(y0 + 0.35 * height)
+        voxels = {}
+        for key in ("LF", "RF", "LH", "RH"):
+            qx = xx > body_x if key[0] == "L" else xx <= body_x
+            qz = zz > body_z if key[1] == "F" else zz <= body_z
+            block = grid.inside[:, j0 : j_belly + 1, :] & (qx & qz)[:, None, :]
+            voxels[key] = np.argwhere(block) + [0, j0, 0]
+    return voxels, grid.origin[1] + j_belly * grid.pitch, found
+
+
+def _section_radius(pts: np.ndarray, axis: np.ndarray, fallback: float) -> float:
+    """Half the narrow width of a cross-section of voxel centres ``pts`` across ``axis``.
+
+    Twice the standard deviation along the section's narrow direction (a disc of radius r
+    has r / 2): smooth in the voxel size, unlike the distance field's sqrt-of-integer steps.
+    """
+    if len(pts) < 4:
+        return fallback
+    q = pts - pts.mean(0)
+    q = q - np.outer(q @ axis, axis)
+    ev = np.linalg.eigvalsh(q.T @ q / len(q))
+    return float(2.0 * np.sqrt(max(ev[1], 0.0)))  # ev[0] ~ 0: along the axis
+
+
+class _Leg:
+    """One leg, followed from its shoulder/hip ``top`` down its tube of voxels to its far end.
+
+    The tube's medial curve (:func:`_tube_track`) runs from where the leg leaves the body to
+    its far end, so a bent or reaching leg is followed round its bend. The leg is measured
+    along an axis: straight down for a leg standing on the ground (as a standing leg's
+    horizontal slices), else from the top to the tube's far end (a raised paw's tip is not
+    at the floor). Across that axis: cross-sections, one per voxel of depth from the leg's
+    extreme, each with its centroid and radius (:func:`_section_radius`).
+    """
+
+    def __init__(self, grid: _Grid, vox: np.ndarray, top: np.ndarray, j_ground: int):
+        pts = grid.point(vox)
+        track = _tube_track(grid, vox, vox[:, 1] == vox[:, 1].max())
+        self.top = top
+        self.line = np.concatenate([top[None], _smooth(np.stack([t[1] for t in track]), passes=3)])
+        self.arc = _arc(self.line)
+        self.planted = bool(vox[:, 1].min() <= j_ground + 1)
+        if self.planted:
+            axis = np.array([0.0, -1.0, 0.0])
         else:
-            masks = {}
-            for key in tracks:
-                qx = xx > body_x if key[0] == "L" else xx <= body_x
-                qz = zz > body_z if key[1] == "F" else zz <= body_z
-                masks[key] = sl & qx & qz
-        y = grid.origin[1] + j * grid.pitch
-        for key, m in masks.items():
-            if m.sum() == 0:
-                continue
-            c = np.array([xx[m].mean(), y, zz[m].mean()])
-            r = float(grid.dist[:, j, :][m].max())
-            tracks[key].append((y, c, r))
-    y_belly = grid.origin[1] + j_belly * grid.pitch
-    return tracks, y_belly, found
+            axis = self.line[-1] - top
+            axis /= max(float(np.linalg.norm(axis)), 1e-12)
+        self.axis = axis
+        depth = (pts - top) @ axis
+        self.d_top, self.d_end = float((self.line[1] - top) @ axis), float(depth.max())
+        k = np.floor((self.d_end - depth) / grid.pitch + 0.5).astype(int)
+        levels = np.unique(k)  # from the extreme up
+        self.hs = self.d_end - levels * grid.pitch
+        self.cents = np.stack([pts[k == q].mean(0) for q in levels])
+        rad = grid.dist[tuple(vox.T)]
+        radii = np.array([_section_radius(pts[k == q], axis, rad[k == q].max()) for q in levels])
+        # the paw's radius: the sections of the paw's quarter of the leg
+        self.r_paw = max(float(np.median(radii[: max(2, len(radii) // 4)])), grid.pitch)
 
+    def section(self, h: float) -> np.ndarray:
+        """The centroid of the cross-section at depth ``h`` along the axis (interpolated)."""
+        return np.array([np.interp(h, self.hs[::-1], self.cents[::-1, a]) for a in range(3)])
 
-def _at_height(track, y: float) -> np.ndarray:
-    ys = np.array([t[0] for t in track])
-    cs = np.stack([t[1] for t in track])
-    if y >= ys[-1]:
-        return np.array([cs[-1, 0], y, cs[-1, 2]])
-    return np.array([np.interp(y, ys, cs[:, 0]), y, np.interp(y, ys, cs[:, 2])])
+    def joints(self, r_paw: float, front: bool, link: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Elbow/knee, wrist/ankle and paw [3].
+
+        Standing: the paw half a paw radius above the sole (a front paw, whose toes reach
+        forward, pushed forward by a paw radius), the wrist/ankle two paw radii above it.
+        Raised: along the medial curve from its far end, the paw half a paw radius in, the
+        wrist/ankle one wrist-to-paw ``link`` further (the standing partner's, else a standing
+        paw's for ``r_paw``). Either way the elbow/knee
+        is on the medial curve at a fraction of the arc length from the top to the
+        wrist/ankle: halfway in front, 60% of the way down behind.
+        """
+        if self.planted:
+            h_low = max(self.d_end - 2.0 * r_paw, self.d_top)
+            low = self.section(h_low)
+            paw = self.section(self.d_end - 0.5 * r_paw)
+            if front:
+                paw[2] += r_paw
+            along = np.maximum.accumulate((self.line - self.top) @ self.axis) + 1e-12 * np.arange(len(self.line))
+            s_low = float(np.interp(h_low, along, self.arc))
+        else:
+            if link is None:
+                link = np.hypot(1.5, 1.0 if front else 0.0) * r_paw  # a standing paw's wrist-to-paw link
+            s_paw = self.arc[-1] - 0.5 * r_paw
+            paw = _along(self.line, self.arc, s_paw)
+            # back up the curve to the first point that far from the paw
+            ss = np.linspace(s_paw, self.arc[1], 200)
+            back = np.stack([np.interp(ss, self.arc, self.line[:, a]) for a in range(3)], 1)
+            far = np.linalg.norm(back - paw, axis=1) >= link
+            s_low = float(ss[int(np.argmax(far))] if far.any() else ss[-1])
+            low = _along(self.line, self.arc, s_low)
+        mid = _along(self.line, self.arc, (0.5 if front else 0.6) * s_low)
+        return mid, low, paw
 
 
 def _medial_in_column(grid: _Grid, z: float, y_min: float, x: float = 0.0) -> np.ndarray:
@@ -245,49 +433,37 @@ def _medial_in_column(grid: _Grid, z: float, y_min: float, x: float = 0.0) -> np
     return np.array([x, ys[int(np.argmax(col))], z])
 
 
-def _tail_joints(grid: _Grid, base: np.ndarray, z_hips: float, y_belly: float) -> np.ndarray:
-    """Tail joint positions [5, 3] at even geodesic distances from ``base`` through the tail's voxels."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
+def _tail_joints(grid: _Grid, base: np.ndarray, y_belly: float) -> np.ndarray:
+    """Tail joint positions [5, 3] along the tail's medial curve, from ``base`` to the tip.
 
+    The tail is the volume behind the base (above the belly), followed as a tube from the
+    base's cross-section (:func:`_tube_track`), so a curled or raised tail is followed
+    round its curve. tail1 is the base, tail5 half a tip radius short of the tip, and the
+    joints between at the fractions :data:`_TAIL_LINKS` of that arc length.
+    """
     vox = np.argwhere(grid.inside)
     pts = grid.point(vox)
-    keep = (pts[:, 2] <= base[2] + grid.pitch) & (pts[:, 1] > y_belly)
+    keep = (pts[:, 2] <= base[2] + 0.5 * grid.pitch) & (pts[:, 1] > y_belly)
     vox, pts = vox[keep], pts[keep]
-    if len(vox) < 5:
+    slab = pts[:, 2] >= base[2] - 0.5 * grid.pitch
+    if len(vox) < 5 or not slab.any():
         return np.stack([base + [0, 0, -grid.pitch * k] for k in range(5)])
-    lookup = -np.ones(grid.shape, dtype=np.int64)
-    lookup[tuple(vox.T)] = np.arange(len(vox))
-    rows, cols, w = [], [], []
-    for d in np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [1, 0, 1], [0, 1, 1], [1, -1, 0], [1, 0, -1], [0, 1, -1]]):
-        nb = vox + d
-        ok = (nb >= 0).all(1) & (nb < np.array(grid.shape)).all(1)
-        tgt = np.full(len(vox), -1)
-        tgt[ok] = lookup[tuple(nb[ok].T)]
-        m = tgt >= 0
-        rows.append(np.flatnonzero(m))
-        cols.append(tgt[m])
-        w.append(np.full(m.sum(), np.linalg.norm(d) * grid.pitch))
-    rows, cols, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(w)
-    g = coo_matrix((w, (rows, cols)), shape=(len(vox), len(vox))).tocsr()
-    start = int(np.argmin(np.linalg.norm(pts - base, axis=1)))
-    geo, pred = dijkstra(g, directed=False, indices=start, return_predecessors=True)
-    cand = np.isfinite(geo)
-    tip = int(np.argmax(np.where(cand, geo, -1)))
-    path = [tip]
-    while path[-1] != start and pred[path[-1]] >= 0:
-        path.append(int(pred[path[-1]]))
-    line = pts[path[::-1]]
-    line[0] = base
-    if len(line) >= 5:  # smooth the voxel staircase
-        k = np.ones(3) / 3
-        line[1:-1] = np.stack([np.convolve(line[:, a], k, mode="same") for a in range(3)], 1)[1:-1]
-    arc = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
-    out = [base]
-    for q in range(1, 5):
-        target = arc[-1] * (q / 4) * 0.95
-        out.append(np.stack([np.interp(target, arc, line[:, a]) for a in range(3)]))
-    return np.stack(out)
+    # the tail leaves the base's cross-section where that section is deepest (the rest of it is rump)
+    d = grid.dist[tuple(vox.T)]
+    src = slab & (d >= 0.5 * d[slab].max())
+    vox, src = vox[src | ~slab], src[src | ~slab]
+    track = _tube_track(grid, vox, src)
+    if len(track) < 3:
+        return np.stack([base + [0, 0, -grid.pitch * k] for k in range(5)])
+    line = np.concatenate([base[None], _smooth(np.stack([t[1] for t in track[1:]]), passes=3)])
+    arc = _arc(line)
+    r_tip = float(np.median([t[2] for t in track[-max(2, len(track) // 4):]]))
+    w = np.asarray(_TAIL_LINKS, dtype=np.float64)
+    # tail5's bone continues its link by half its length (species.bones): the tip beyond tail5
+    span = max(arc[-1] - 0.5 * r_tip, 0.5 * arc[-1])
+    end = span * w.sum() / (w.sum() + _TAIL_TIP * w[-1])
+    marks = end * np.concatenate([[0.0], np.cumsum(w) / w.sum()])
+    return np.stack([_along(line, arc, s) for s in marks])
 
 
 def fit_quad_skeleton(points: np.ndarray, faces: np.ndarray, config: RigConfig | None = None, source: str = "<mesh>"):
@@ -328,30 +504,35 @@ def fit_quad_skeleton(points: np.ndarray, faces: np.ndarray, config: RigConfig |
     length = float(np.ptp(p[:, 2]))
     grid = _Grid(m, length / config.resolution)
     height = float(p[:, 1].max())
-    tracks, y_belly, found = _leg_tracks(grid, 0.0, height)
+    legs, y_belly, found = _leg_voxels(grid, 0.0, height)
     if not found:
         notes.append("four separate legs not found in the slices; legs placed by quadrants")
-    for key, tr in tracks.items():
-        if len(tr) < 2:
+    for key in ("LF", "RF", "LH", "RH"):
+        if len(legs.get(key, ())) < 2 or np.ptp(legs[key][:, 1]) < 1:
             raise InputError(source, f"no {key} leg found below the body (is --up right?)")
+    mirror = np.array([-1.0, 1.0, 1.0])
+    j_ground = int(np.argwhere(grid.inside)[:, 1].min())
     j = {}
-    for side in ("L", "R"):
-        for end, names, top_lift in (("F", ("shoulder", "elbow", "wrist", "hand"), 0.3),
-                                     ("H", ("hip", "knee", "ankle", "foot"), -0.2)):
-            tr = tracks[side + end]
-            ys = np.array([t[0] for t in tr])
-            rs = np.array([t[2] for t in tr])
-            top_c = tr[-1][1]
+    for end, names, top_lift in (("F", ("shoulder", "elbow", "wrist", "hand"), 0.3),
+                                 ("H", ("hip", "knee", "ankle", "foot"), -0.2)):
+        # shoulder/hip: above where the leg leaves the body, at about the spine's height; one pair, mirrored
+        tops = {}
+        for side in ("L", "R"):
+            vox = legs[side + end]
+            top_c = grid.point(vox[vox[:, 1] == vox[:, 1].max()]).mean(0)
             spine_y = _medial_in_column(grid, top_c[2], y_belly)[1]
-            top = np.array([0.75 * top_c[0], spine_y + top_lift * (spine_y - y_belly), top_c[2]])
-            r_paw = max(float(np.median(rs[: max(2, len(rs) // 4)])), grid.pitch)
-            sole = ys[0]
-            low = _at_height(tr, min(sole + (2.0 if end == "F" else 2.0) * r_paw, ys[-1]))
-            mid_y = low[1] + (0.5 if end == "F" else 0.4) * (top[1] - low[1])
-            mid = _at_height(tr, mid_y)
-            paw = _at_height(tr, sole + 0.5 * r_paw)
-            paw[2] += r_paw if end == "F" else 0.0
-            for n, pos in zip(names, (top, mid, low, paw)):
+            tops[side] = np.array([0.75 * top_c[0], spine_y + top_lift * (spine_y - y_belly), top_c[2]])
+        top_l = 0.5 * (tops["L"] + tops["R"] * mirror)
+        pair = {side: _Leg(grid, legs[side + end], top, j_ground) for side, top in (("L", top_l), ("R", top_l * mirror))}
+        r_paw = 0.5 * (pair["L"].r_paw + pair["R"].r_paw)  # one paw size, left and right
+        # a standing leg first: a raised partner's paw gets its wrist/ankle-to-paw length
+        link = None
+        for side in sorted(pair, key=lambda k: not pair[k].planted):
+            leg = pair[side]
+            mid, low, paw = leg.joints(r_paw, end == "F", link)
+            if leg.planted and link is None:
+                link = float(np.linalg.norm(paw - low))
+            for n, pos in zip(names, (leg.top, mid, low, paw)):
                 j[f"{side}_{n}"] = pos
     # spine
     z_sh = 0.5 * (j["L_shoulder"][2] + j["R_shoulder"][2])
@@ -380,7 +561,7 @@ def fit_quad_skeleton(points: np.ndarray, faces: np.ndarray, config: RigConfig |
     for k, f in enumerate(_SPINE_F):
         z = base[2] + f * (j["spine4"][2] - base[2])
         j[f"spine{k + 1}"] = _medial_in_column(grid, z, y_belly)
-    tail = _tail_joints(grid, base, z_hip, y_belly)
+    tail = _tail_joints(grid, base, y_belly)
     for k in range(5):
         j[f"tail{k + 1}"] = tail[k]
     from pets_usd.species.quad import QUAD_NAMES, QUAD_PARENTS, QUAD_SYMMETRY
@@ -415,10 +596,27 @@ def fit_quad_skeleton(points: np.ndarray, faces: np.ndarray, config: RigConfig |
             out[0] = 0.0
         return out
 
+    # a leg below the shoulder/hip is mirrored as a whole, or not at all: where the two legs are
+    # posed differently (a raised paw, a leg reaching back), the average of the two would be in
+    # neither leg, and mixing mirrored and own joints would give each leg the other's bone lengths
+    own_legs = set()
+    for left, right in (((5, 6, 7), (9, 10, 11)), ((18, 19, 20), (22, 23, 24))):
+        agree = all(np.linalg.norm(rest[i] - own[i]) <= max(float(grid.distance_at(own[i][None])[0]), 1.5 * grid.pitch)
+                    for i in left)
+        if not agree:
+            rest[list(left + right)] = own[list(left + right)]
+            own_legs.update(left + right)
+            notes.append(f"the {'front' if left[0] == 5 else 'hind'} legs are posed differently: each keeps its own joints")
     # inside, parents first: symmetric where both sides are inside, else each side on its own
     partner = {a: b for a, b in QUAD_SYMMETRY} | {b: a for a, b in QUAD_SYMMETRY}
     for i in range(len(rest)):
-        if i in paired:
+        if i in own_legs:
+            if not is_in(rest[i]):  # back along its link until inside (a paw at the tip of a thin leg)
+                back = [rest[parents[i]] + f * (rest[i] - rest[parents[i]]) for f in np.linspace(0.9, 0.3, 7)]
+                rest[i] = next((q for q in back if is_in(q)), None)
+                if rest[i] is None:
+                    rest[i] = project(i, own[i], False)
+        elif i in paired:
             k = partner[i]
             if is_in(rest[i]) and is_in(rest[k]):
                 continue
