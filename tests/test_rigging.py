@@ -54,12 +54,49 @@ def test_rig_real_lab4d_cat(shared_data, tmp_path):
     bones = trimesh.load(str(shared_data / "lab4d-cat" / "cat-pikachu-0-bone.obj"), process=False, maintain_order=True)
     joints = np.asarray(bones.vertices)[:450].reshape(25, 18, 3).mean(1)
     learned = np.linalg.norm(joints - joints[np.maximum(PARENTS, 0)], axis=1)
-    ratio = _length_ratios(tpl.skeleton.bone_lengths(), learned)
-    within = np.abs(ratio - 1) <= 0.25
-    # measured: 19 of 21 links within 25% (tail4 ~0.69: Lab4D's tail spacing is uneven;
-    # one hind ankle ~1.65: the mesh's hind legs are asymmetric)
-    assert within.sum() >= 19, dict(zip(np.array(QUAD_NAMES)[LINKS], ratio.round(2)))
-    assert np.abs(ratio - 1).max() < 0.7
+    ratio = dict(zip(np.array(QUAD_NAMES)[LINKS], _length_ratios(tpl.skeleton.bone_lengths(), learned)))
+    # every link within 25% but tail4. Lab4D learned this cat's tail unevenly (its longest
+    # tail link 1.87 x its shortest, over 1.25 / 0.75), so no tail with the template's even
+    # spacing has all four tail links within 25% after one scale; the rig keeps that spacing.
+    tail = learned[[13, 14, 15, 16]]
+    assert tail.max() / tail.min() > 1.25 / 0.75
+    off = {k: round(v, 2) for k, v in ratio.items() if abs(v - 1) > 0.25}
+    assert set(off) <= {"tail4"}, off
+    assert abs(ratio["tail4"] - 1) < 0.4, ratio
+    # the hind legs are posed differently (one reaching back, one forward and raised): each
+    # keeps its own pose, with the same paw size
+    assert any("hind legs are posed differently" in n for n in result.notes)
+    assert ratio["L_foot"] == pytest.approx(ratio["R_foot"], rel=0.05)
+
+
+def test_rig_posed_template_raised_paw(tmp_path):
+    """The template skinned with a raised, bent front paw and a hind leg swung back."""
+    import trimesh
+
+    from pets_usd.skinning import joint_world_positions, pose_points
+    from pets_usd.species.template import default_cat
+
+    cat = default_cat()
+    so3 = np.zeros((25, 3))
+    so3[4], so3[5] = [-0.6, 0, 0], [1.2, 0, 0]  # L_shoulder forward, L_elbow bent: the paw off the floor
+    so3[17], so3[18] = [0.5, 0, 0], [-0.5, 0, 0]  # L_hip back, L_knee
+    posed = pose_points(cat.skeleton, cat.points, cat.joint_indices, cat.joint_weights, so3)
+    want = joint_world_positions(cat.skeleton, so3)
+    assert want[7, 1] > cat.skeleton.rest_positions[7, 1] + 0.03  # the left front paw is raised
+    src = tmp_path / "posed.obj"
+    trimesh.Trimesh(posed, cat.faces, process=False).export(src)
+    out, result = rig_mesh(src, tmp_path / "cat.usda", RigConfig(units="m"))
+    tpl = result.template
+    _check_rig(out, tpl, result)
+    got = tpl.skeleton.rest_positions - (tpl.points - posed).mean(0)
+    assert any("front legs are posed differently" in n for n in result.notes)
+    # each paw, wrist and ankle where the posed template has it, raised or reaching back
+    for i in (6, 7, 10, 11, 19, 20, 23, 24):
+        assert np.linalg.norm(got[i] - want[i]) < 0.035, (QUAD_NAMES[i], got[i], want[i])
+    assert got[7, 1] > got[11, 1] + 0.015  # the raised paw is found raised
+    ratio = _length_ratios(tpl.skeleton.bone_lengths(), cat.skeleton.bone_lengths())
+    legs = [QUAD_NAMES.index(n) for n in ("L_elbow", "L_wrist", "L_hand", "L_knee", "L_ankle", "L_foot")]
+    assert np.abs(ratio[np.searchsorted(np.flatnonzero(LINKS), legs)] - 1).max() <= 0.25
 
 
 def test_rig_template_turned_z_up(tmp_path):
