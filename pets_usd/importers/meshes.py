@@ -204,6 +204,19 @@ def _write_texture(image: np.ndarray, path: Path, force: bool) -> None:
         iio.imwrite(tmp, image)
 
 
+def _preview_material(stage, material_path: str):
+    """Define a Material with a UsdPreviewSurface shader (and its Looks scope) -> (material, shader)."""
+    from pxr import UsdGeom, UsdShade
+
+    looks = material_path.rsplit("/", 1)[0]
+    if not stage.GetPrimAtPath(looks):
+        UsdGeom.Scope.Define(stage, looks)
+    mat = UsdShade.Material.Define(stage, material_path)
+    surf = UsdShade.Shader.Define(stage, f"{material_path}/PreviewSurface")
+    surf.CreateIdAttr("UsdPreviewSurface")
+    return mat, surf
+
+
 def author_meshes(stage, root_path: str, meshes: list[SceneMesh], texture_dir: Path | None = None,
                   texture_ref_dir: str = ".", force: bool = False) -> list[Path]:
     """Author ``meshes`` under ``root_path`` (``Geom`` and ``Looks`` children) on ``stage``.
@@ -224,7 +237,6 @@ def author_meshes(stage, root_path: str, meshes: list[SceneMesh], texture_dir: P
     UsdGeom.Xform.Define(stage, root_path)
     UsdGeom.Scope.Define(stage, f"{root_path}/Geom")
     taken: set[str] = set()
-    looks_defined = False
     written: list[Path] = []
     for mesh in meshes:
         name = usd_identifier(mesh.name, taken)
@@ -255,12 +267,7 @@ def author_meshes(stage, root_path: str, meshes: list[SceneMesh], texture_dir: P
                 op = prim.CreateDisplayOpacityPrimvar(interp)
                 op.Set(Vt.FloatArray.FromNumpy(rgba[:, 3].astype(np.float32)))
             material_path = f"{root_path}/Looks/{name}_vertexColor"
-            if not looks_defined:
-                UsdGeom.Scope.Define(stage, f"{root_path}/Looks")
-                looks_defined = True
-            mat = UsdShade.Material.Define(stage, material_path)
-            surf = UsdShade.Shader.Define(stage, f"{material_path}/PreviewSurface")
-            surf.CreateIdAttr("UsdPreviewSurface")
+            mat, surf = _preview_material(stage, material_path)
             reader = UsdShade.Shader.Define(stage, f"{material_path}/DisplayColor")
             reader.CreateIdAttr("UsdPrimvarReader_float3")
             reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("displayColor")
@@ -272,12 +279,7 @@ def author_meshes(stage, root_path: str, meshes: list[SceneMesh], texture_dir: P
         elif mesh.material is not None:
             info = mesh.material
             material_path = f"{root_path}/Looks/{usd_identifier(info.name, taken)}"
-            if not looks_defined:
-                UsdGeom.Scope.Define(stage, f"{root_path}/Looks")
-                looks_defined = True
-            mat = UsdShade.Material.Define(stage, material_path)
-            surf = UsdShade.Shader.Define(stage, f"{material_path}/PreviewSurface")
-            surf.CreateIdAttr("UsdPreviewSurface")
+            mat, surf = _preview_material(stage, material_path)
             surf.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(float(info.roughness))
             surf.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(float(info.metallic))
             if info.opacity < 1.0:

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdLux
 
-from pets_usd.render.meshes import TRAVERSAL, gf_to_numpy
+from pets_usd.render.meshes import TRAVERSAL, gf_to_numpy, xform_varies
 
 _LIGHT_TYPES = ("DomeLight", "DomeLight_1", "DistantLight", "RectLight", "DiskLight", "SphereLight")
 
@@ -164,13 +164,7 @@ def light_updates(light: dict) -> dict:
 
 def light_varies(prim: Usd.Prim) -> bool:
     """Whether a light's transform or any of its inputs is time-sampled."""
-    p = prim
-    while p and not p.IsPseudoRoot():
-        x = UsdGeom.Xformable(p)
-        if x and x.TransformMightBeTimeVarying():
-            return True
-        p = p.GetParent()
-    return any(a.GetName().startswith("inputs:") and a.ValueMightBeTimeVarying() for a in prim.GetAttributes())
+    return xform_varies(prim) or any(a.GetName().startswith("inputs:") and a.ValueMightBeTimeVarying() for a in prim.GetAttributes())
 
 
 def stage_lights(stage: Usd.Stage, time: float) -> LightSet:

@@ -462,7 +462,8 @@ def _gprim_geometry(prim: Usd.Prim, time: float):
     return None
 
 
-def _xform_varies(prim: Usd.Prim) -> bool:
+def xform_varies(prim: Usd.Prim) -> bool:
+    """Whether the world transform of ``prim`` (its own or an ancestor's ops) is time-sampled."""
     p = prim
     while p and not p.IsPseudoRoot():
         x = UsdGeom.Xformable(p)
@@ -540,7 +541,7 @@ def collect_meshes(stage: Usd.Stage, time: float) -> list[RenderMesh]:
             smooth = normals_pv is not None or scheme != UsdGeom.Tokens.none
             holes = mesh.GetHoleIndicesAttr().Get(tc)
             poser = skinned.get(str(prim.GetPath())) or Poser(
-                prim, points, mesh.GetPointsAttr().ValueMightBeTimeVarying(), _xform_varies(prim)
+                prim, points, mesh.GetPointsAttr().ValueMightBeTimeVarying(), xform_varies(prim)
             )
             if isinstance(poser, SkinnedPoser):
                 poser.local_points = points
@@ -551,7 +552,7 @@ def collect_meshes(stage: Usd.Stage, time: float) -> list[RenderMesh]:
                 unsupported.add(prim.GetTypeName())
                 continue
             points, counts, idx, smooth = g
-            poser = Poser(prim, points, False, _xform_varies(prim))
+            poser = Poser(prim, points, False, xform_varies(prim))
             geom = (points, counts, idx, None, False, smooth, None)
         if not np.isfinite(np.asarray(geom[0], dtype=np.float64)).all():
             raise InputError(_stage_source(stage), f"{prim.GetPath()}: non-finite points")

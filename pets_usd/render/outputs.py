@@ -62,15 +62,7 @@ def write_exr(path: str | os.PathLike, linear: np.ndarray, metadata: Mapping[str
             spec.attribute(key, "matrix", value)
         else:
             spec.attribute(key, value if isinstance(value, (int, float)) else str(value))
-    with atomic_path(path, force) as tmp:
-        out = oiio.ImageOutput.create(str(tmp))
-        if out is None or not out.open(str(tmp), spec):
-            raise PetsError(f"{path}: OpenImageIO cannot write EXR ({oiio.geterror()})")
-        ok = out.write_image(img)
-        out.close()
-        if not ok:
-            raise PetsError(f"{path}: OpenImageIO failed writing EXR")
-    return Path(path)
+    return _write_image(path, img, spec, "EXR", force)
 
 
 def read_exr_metadata(path: str | os.PathLike) -> dict[str, object]:
@@ -109,14 +101,20 @@ def write_png(path: str | os.PathLike, display8: np.ndarray, force: bool = False
     c = 1 if img.ndim == 2 else img.shape[2]
     spec = oiio.ImageSpec(w, h, c, oiio.UINT8)
     spec.attribute("oiio:ColorSpace", "srgb_rec709_scene")
+    return _write_image(path, img, spec, "PNG", force)
+
+
+def _write_image(path: str | os.PathLike, img: np.ndarray, spec, kind: str, force: bool) -> Path:
+    """Write one image with OpenImageIO through a temporary file (renamed when complete)."""
+    oiio = _oiio()
     with atomic_path(path, force) as tmp:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None or not out.open(str(tmp), spec):
-            raise PetsError(f"{path}: OpenImageIO cannot write PNG ({oiio.geterror()})")
+            raise PetsError(f"{path}: OpenImageIO cannot write {kind} ({oiio.geterror()})")
         ok = out.write_image(img)
         out.close()
         if not ok:
-            raise PetsError(f"{path}: OpenImageIO failed writing PNG")
+            raise PetsError(f"{path}: OpenImageIO failed writing {kind}")
     return Path(path)
 
 
