@@ -352,27 +352,29 @@ class _Leg:
 
     The tube's medial curve (:func:`_tube_track`) runs from where the leg leaves the body to
     its far end, so a bent or reaching leg is followed round its bend. The leg is measured
-    along an axis: straight down for a leg standing on the ground (as a standing leg's
-    horizontal slices), else from the top to the tube's far end (a raised paw's tip is not
-    at the floor). Across that axis: cross-sections, one per voxel of depth from the leg's
+    along an axis: straight down for a leg standing on the ground (its lowest point within
+    0.8 paw radii of the floor; as a standing leg's horizontal slices), else from the top
+    to the tube's far end (a raised paw's tip is not at the floor). Across that axis: cross-sections, one per voxel of depth from the leg's
     extreme, each with its centroid and radius (:func:`_section_radius`).
     """
 
     def __init__(self, grid: _Grid, vox: np.ndarray, top: np.ndarray, j_ground: int):
-        pts = grid.point(vox)
         track = _tube_track(grid, vox, vox[:, 1] == vox[:, 1].max())
         self.top = top
         self.line = np.concatenate([top[None], _smooth(np.stack([t[1] for t in track]), passes=3)])
         self.arc = _arc(self.line)
-        self.planted = bool(vox[:, 1].min() <= j_ground + 1)
-        if self.planted:
-            axis = np.array([0.0, -1.0, 0.0])
-        else:
+        self._sections(grid, vox, np.array([0.0, -1.0, 0.0]))
+        # standing: its lowest point within most of a paw radius of the floor (voxels round it)
+        self.planted = bool((vox[:, 1].min() - j_ground) * grid.pitch <= max(grid.pitch, 0.8 * self.r_paw))
+        if not self.planted:
             axis = self.line[-1] - top
-            axis /= max(float(np.linalg.norm(axis)), 1e-12)
+            self._sections(grid, vox, axis / max(float(np.linalg.norm(axis)), 1e-12))
+
+    def _sections(self, grid: _Grid, vox: np.ndarray, axis: np.ndarray) -> None:
+        pts = grid.point(vox)
         self.axis = axis
-        depth = (pts - top) @ axis
-        self.d_top, self.d_end = float((self.line[1] - top) @ axis), float(depth.max())
+        depth = (pts - self.top) @ axis
+        self.d_top, self.d_end = float((self.line[1] - self.top) @ axis), float(depth.max())
         k = np.floor((self.d_end - depth) / grid.pitch + 0.5).astype(int)
         levels = np.unique(k)  # from the extreme up
         self.hs = self.d_end - levels * grid.pitch
@@ -392,10 +394,10 @@ class _Leg:
         Standing: the paw half a paw radius above the sole (a front paw, whose toes reach
         forward, pushed forward by a paw radius), the wrist/ankle two paw radii above it.
         Raised: along the medial curve from its far end, the paw half a paw radius in, the
-        wrist/ankle one wrist-to-paw ``link`` further (the standing partner's, else a standing
-        paw's for ``r_paw``). Either way the elbow/knee
-        is on the medial curve at a fraction of the arc length from the top to the
-        wrist/ankle: halfway in front, 60% of the way down behind.
+        wrist/ankle one wrist-to-paw ``link`` further (the standing partner's, else a
+        standing paw's for ``r_paw``). Either way the elbow/knee is on the medial curve at a
+        fraction of the arc length from the top to the wrist/ankle: halfway in front, 60%
+        of the way down behind.
         """
         if self.planted:
             h_low = max(self.d_end - 2.0 * r_paw, self.d_top)
@@ -438,8 +440,8 @@ def _tail_joints(grid: _Grid, base: np.ndarray, y_belly: float) -> np.ndarray:
 
     The tail is the volume behind the base (above the belly), followed as a tube from the
     base's cross-section (:func:`_tube_track`), so a curled or raised tail is followed
-    round its curve. tail1 is the base, tail5 half a tip radius short of the tip, and the
-    joints between at the fractions :data:`_TAIL_LINKS` of that arc length.
+    round its curve. tail1 is the base, tail5 :data:`_TAIL_TIP` links (and half a tip
+    radius) short of the tip, and the links between in the proportions :data:`_TAIL_LINKS`.
     """
     vox = np.argwhere(grid.inside)
     pts = grid.point(vox)
