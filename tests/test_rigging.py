@@ -58,6 +58,10 @@ def test_rig_real_lab4d_cat(shared_data, tmp_path):
     # every link within 25% but tail4. Lab4D learned this cat's tail unevenly (its longest
     # tail link 1.87 x its shortest, over 1.25 / 0.75), so no tail with the template's even
     # spacing has all four tail links within 25% after one scale; the rig keeps that spacing.
+    # Nor does this tail's shape mark Lab4D's joints (measured at the rig's 80-voxel grid): it
+    # is a straight, evenly tapering tube (chord/arc 0.96, within 1.1 voxels of its chord, bends
+    # under 10 degrees past the base); Lab4D's joints at 23/50/84% of its arc sit at no bend or
+    # narrowing, and a polyline fit, bend maxima, taper changes or equal volumes miss the 25%.
     tail = learned[[13, 14, 15, 16]]
     assert tail.max() / tail.min() > 1.25 / 0.75
     off = {k: round(v, 2) for k, v in ratio.items() if abs(v - 1) > 0.25}
