@@ -50,10 +50,10 @@ class ModelConfig:
     # L_CDD is measured in this unit before its weight. The paper does not state its units; in
     # metres the term is ~100x weaker than the path L1 and changed nothing measurable.
     cdd_unit_m: float = 0.01
-    # Also apply L_CDD to one trajectory decoded from a prior draw z ~ N(0, I) per clip (same
-    # formula, same ground-truth Chamfer per frame). Evaluation and generation sample the prior;
-    # the posterior reconstruction alone leaves the prior's paths free to float.
-    cdd_on_prior: bool = True
+    # Weight of L_CDD applied to one trajectory decoded from a prior draw z ~ N(0, I) per clip (same
+    # formula, same ground-truth Chamfer per frame); 0 turns it off. Evaluation and generation
+    # sample the prior; the posterior reconstruction alone leaves the prior's paths free to float.
+    cdd_prior_weight: float = 0.05
     path_weight: float = 1.0  # L1 on accumulated root translations (metres / path_scale_m)
     path_scale_m: float = 0.1
     cdd_limb_points: int = 32  # limb points used by L_CDD (strided subset, for CPU speed)
@@ -95,6 +95,8 @@ class ModelConfig:
                 raise ValueError(f"{name} must be positive")
         if self.cdd_unit_m <= 0:
             raise ValueError("cdd_unit_m must be positive")
+        if self.cdd_prior_weight < 0:
+            raise ValueError("cdd_prior_weight must be >= 0")
         if self.time_dim % 2:
             raise ValueError("time_dim must be even")
 

@@ -101,7 +101,7 @@ class MotionModel(nn.Module):
             batch: "p_bg" [B, N_bg, 3], "p_limb" [B, N_limb, 3], "d_fg" [B, 1], "g" [B, T+1, 4, 4],
                 "a" [B, T+1, J, 3] (and "dg" [B, T, 9]; recomputed from "g" if absent).
             eps_g, eps_a: reparameterisation noise [B, Z_G], [B, Z_A]; None uses the posterior mean.
-            z_prior: prior draws [B, Z_G] for the prior floating term (``cfg.cdd_on_prior``); None
+            z_prior: prior draws [B, Z_G] for the prior floating term (``cfg.cdd_prior_weight``); None
                 uses the prior mean (zeros).
 
         Returns:
@@ -129,11 +129,11 @@ class MotionModel(nn.Module):
             p_bg = self._strided_subset(batch["p_bg"], cfg.cdd_bg_points)
             cdd = floating_loss(g, g_pred, p_limb, p_bg, cfg.cdd_frame_stride) / cfg.cdd_unit_m
             loss_g = loss_g + cfg.cdd_weight * cdd
-            if cfg.cdd_on_prior:
+            if cfg.cdd_prior_weight > 0:
                 z0 = torch.zeros_like(mu_g) if z_prior is None else z_prior
                 g_prior = compose_steps(g[:, 0], self._denorm_dg(self.trajectory.decode(z0, cond)))
                 cdd_prior = floating_loss(g, g_prior, p_limb, p_bg, cfg.cdd_frame_stride) / cfg.cdd_unit_m
-                loss_g = loss_g + cfg.cdd_weight * cdd_prior
+                loss_g = loss_g + cfg.cdd_prior_weight * cdd_prior
         # articulation VAE, conditioned on the ground-truth trajectory (teacher forcing)
         J3 = cfg.num_joints * 3
         a_flat = a.reshape(B, a.shape[1], J3)

@@ -125,7 +125,7 @@ def test_floating_terms_unit_and_prior_draw():
     b = stack([synthetic_clip(i) for i in range(4)])
     eps = (torch.randn(4, 8), torch.randn(4, 8), torch.randn(4, 8))
     outs = {}
-    for name, kw in {"cm": {}, "m": {"cdd_unit_m": 1.0}, "off": {"use_cdd": False}, "posterior": {"cdd_on_prior": False}}.items():
+    for name, kw in {"cm": {}, "m": {"cdd_unit_m": 1.0}, "off": {"use_cdd": False}, "posterior": {"cdd_prior_weight": 0.0}}.items():
         torch.manual_seed(0)
         m = MotionModel(tiny_config(**kw))
         m.set_statistics(b["dg"], b["a"])
