@@ -53,7 +53,7 @@ class ModelConfig:
     # Weight of L_CDD applied to one trajectory decoded from a prior draw z ~ N(0, I) per clip (same
     # formula, same ground-truth Chamfer per frame); 0 turns it off. Evaluation and generation
     # sample the prior; the posterior reconstruction alone leaves the prior's paths free to float.
-    cdd_prior_weight: float = 0.05
+    cdd_prior_weight: float = 0.1
     path_weight: float = 1.0  # L1 on accumulated root translations (metres / path_scale_m)
     path_scale_m: float = 0.1
     cdd_limb_points: int = 32  # limb points used by L_CDD (strided subset, for CPU speed)
