@@ -82,5 +82,25 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def run() -> None:
+    """Console-script entry point: :func:`main`, then exit with its status.
+
+    When OpenImageIO was loaded (rendering) together with torch, its nanobind module is torn down
+    after nanobind's leak check and prints a page of spurious "leaked instances" lines at
+    interpreter exit. Every output is complete (written and renamed) by the time ``main`` returns,
+    so the process then flushes and ends without that teardown.
+    """
+    rc = main()
+    if "OpenImageIO" in sys.modules:
+        import logging
+        import os
+
+        logging.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc)
+    sys.exit(rc)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()
