@@ -240,12 +240,27 @@ def read_reports(reports: Mapping[str, str | os.PathLike]) -> dict[str, dict[str
     return out
 
 
-def write_ablation_json(reports: Mapping[str, str | os.PathLike], path: str | os.PathLike, force: bool = False) -> list[dict[str, Any]]:
+def mean_report(docs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The metric-by-metric mean of several metrics.json documents (e.g. one per training seed)."""
+    keys = [k for k in METRICS if all(k in d["metrics"] for d in docs)]
+    return {"metrics": {k: sum(float(d["metrics"][k]) for d in docs) / len(docs) for k in keys}}
+
+
+def write_ablation_json(reports: Mapping[str, Any], path: str | os.PathLike, force: bool = False) -> list[dict[str, Any]]:
     """Write the ablation rows (one object per row: name + each metric by name) as JSON; returns them.
 
+    Args:
+        reports: {row name: report folder, or a list of folders whose metrics are averaged}.
+
     Example:
-        >>> write_ablation_json({"full": "runs/eval_full"}, "docs/ablation.json")  # doctest: +SKIP
+        >>> write_ablation_json({"full": ["runs/eval_full", "runs/eval_full_s1"]}, "docs/ablation.json")  # doctest: +SKIP
     """
-    rows = ablation_rows(read_reports(reports))
+    docs = {}
+    for name, folders in reports.items():
+        if isinstance(folders, (list, tuple)):
+            docs[name] = mean_report(list(read_reports({str(i): f for i, f in enumerate(folders)}).values()))
+        else:
+            docs[name] = read_reports({name: folders})[name]
+    rows = ablation_rows(docs)
     atomic_write_text(path, json.dumps(rows, indent=2) + "\n", force)
     return rows

@@ -125,3 +125,17 @@ def test_cli_eval_refuses_pickle_checkpoint_in_one_line(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr
     assert str(bad) in lines[0] and "pickle" in lines[0]
+
+
+def test_ablation_json_rows_and_seed_means(tmp_path):
+    import json
+
+    from pets_usd.evaluate import write_ablation_json
+
+    for name, value in {"a": 1.0, "b": 3.0}.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "metrics.json").write_text(json.dumps({"metrics": {"floating_cm": value, "recon_l1_cm": 2 * value}}))
+    rows = write_ablation_json({"full": [tmp_path / "a", tmp_path / "b"], "full (seed 0)": tmp_path / "a"}, tmp_path / "ablation.json")
+    assert rows == json.loads((tmp_path / "ablation.json").read_text())
+    assert rows[0] == {"name": "full", "recon_l1_cm": 4.0, "floating_cm": 2.0}
+    assert rows[1] == {"name": "full (seed 0)", "recon_l1_cm": 2.0, "floating_cm": 1.0}
