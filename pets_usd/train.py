@@ -311,7 +311,7 @@ def train(
         if not sj.is_file():
             raise InputError(run_dir, "nothing to resume (no state.json)")
         doc = json.loads(sj.read_text())
-        model_cfg = ModelConfig.from_dict(doc["model"])
+        model_cfg = ModelConfig.from_saved(doc["model"])
         tc = TrainConfig.from_dict(doc["train"])
         if train_cfg is not None and train_cfg.steps != tc.steps:
             tc = dataclasses.replace(tc, steps=train_cfg.steps)  # allow extending a run

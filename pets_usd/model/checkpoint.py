@@ -137,7 +137,7 @@ def load_model(path: str | os.PathLike, device: str = "cpu"):
     check_safetensors(weights)
     doc = read_config(path)
     try:
-        cfg = ModelConfig.from_dict(doc["model_config"])
+        cfg = ModelConfig.from_saved(doc["model_config"])
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError(config, f"bad model_config ({exc})") from None
     model = MotionModel(cfg)

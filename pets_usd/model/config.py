@@ -12,6 +12,10 @@ from dataclasses import dataclass
 from typing import Any
 
 
+# value of each key for configs saved before the key existed (see ModelConfig.from_saved)
+LEGACY_VALUES: dict[str, Any] = {"cdd_unit_m": 1.0, "cdd_prior_weight": 0.0}
+
+
 @dataclass
 class ModelConfig:
     """Sizes, representations and loss weights of :class:`pets_usd.model.MotionModel`.
@@ -81,6 +85,19 @@ class ModelConfig:
         cfg = cls(**d)
         cfg.check()
         return cfg
+
+    @classmethod
+    def from_saved(cls, d: dict[str, Any]) -> "ModelConfig":
+        """Build from the complete config a checkpoint or run state recorded.
+
+        Keys added after a config was saved take the value that reproduces how it was trained,
+        not today's default: a run saved before ``cdd_unit_m`` existed measured L_CDD in metres
+        and had no prior term.
+        """
+        d = dict(d)
+        for key, value in LEGACY_VALUES.items():
+            d.setdefault(key, value)
+        return cls.from_dict(d)
 
     def check(self) -> None:
         """Raise ``ValueError`` on an inconsistent configuration."""

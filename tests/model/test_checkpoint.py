@@ -92,3 +92,14 @@ def test_default_checkpoint_loads_and_samples():
     c = synthetic_clip(0, T=m.cfg.num_steps, n_bg=2048, n_limb=256)
     g, a = m.sample({"p_bg": c["p_bg"], "p_limb": c["p_limb"], "d_fg": c["d_fg"]}, 2, torch.Generator().manual_seed(0))
     assert g.shape == (2, m.cfg.num_steps + 1, 4, 4) and torch.isfinite(g).all() and torch.isfinite(a).all()
+
+
+def test_config_saved_before_the_floating_loss_keys_keeps_its_training_meaning(tmp_path):
+    save_model(MotionModel(tiny_config()), tmp_path / "ck")
+    doc = json.loads((tmp_path / "ck.json").read_text())
+    assert doc["model_config"]["cdd_unit_m"] == 0.01 and doc["model_config"]["cdd_prior_weight"] == 0.1
+    for key in ("cdd_unit_m", "cdd_prior_weight"):
+        del doc["model_config"][key]
+    (tmp_path / "ck.json").write_text(json.dumps(doc))
+    cfg = load_model(tmp_path / "ck.safetensors").cfg
+    assert cfg.cdd_unit_m == 1.0 and cfg.cdd_prior_weight == 0.0
