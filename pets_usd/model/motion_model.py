@@ -87,6 +87,10 @@ class MotionModel(nn.Module):
         """At most k points of [B, N, 3], evenly strided (deterministic)."""
         return points[:, :: max(1, points.shape[1] // k)][:, :k]
 
+    def _decode_trajectory(self, g0: Tensor, z_g: Tensor, cond: Tensor) -> Tensor:
+        """Root poses [B, T+1, 4, 4] decoded from z_G [B, Z_G] under the condition code, from g0 [B, 4, 4]."""
+        return compose_steps(g0, self._denorm_dg(self.trajectory.decode(z_g, cond)))
+
     # ---- training -----------------------------------------------------------------------------
     def forward(
         self,
@@ -131,7 +135,7 @@ class MotionModel(nn.Module):
             loss_g = loss_g + cfg.cdd_weight * cdd
             if cfg.cdd_prior_weight > 0:
                 z0 = torch.zeros_like(mu_g) if z_prior is None else z_prior
-                g_prior = compose_steps(g[:, 0], self._denorm_dg(self.trajectory.decode(z0, cond)))
+                g_prior = self._decode_trajectory(g[:, 0], z0, cond)
                 cdd_prior = floating_loss(g, g_prior, p_limb, p_bg, cfg.cdd_frame_stride) / cfg.cdd_unit_m
                 loss_g = loss_g + cfg.cdd_prior_weight * cdd_prior
         # articulation VAE, conditioned on the ground-truth trajectory (teacher forcing)
@@ -213,6 +217,6 @@ class MotionModel(nn.Module):
         z_g = torch.randn(num_samples, cfg.latent_trajectory, generator=generator).to(dev)
         z_a = torch.randn(num_samples, cfg.latent_articulation, generator=generator).to(dev)
         cond = self.trajectory.conditions(p_bg, p_limb, d_fg, rigid_to_9d(g0))
-        g = compose_steps(g0, self._denorm_dg(self.trajectory.decode(z_g, cond)))
+        g = self._decode_trajectory(g0, z_g, cond)
         a = self.decode_articulation(g, a0, z_a)
         return g, a
