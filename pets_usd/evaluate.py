@@ -226,18 +226,20 @@ def ablation_rows(results: Mapping[str, Mapping[str, Any]]) -> list[dict[str, An
     return rows
 
 
-def read_reports(reports: Mapping[str, str | os.PathLike]) -> dict[str, dict[str, Any]]:
-    """{row name: metrics.json document} from {row name: report folder}."""
+def read_report(folder: str | os.PathLike) -> dict[str, Any]:
+    """The metrics.json document of one report folder; InputError naming the file if unreadable."""
     from pets_usd.errors import InputError
 
-    out = {}
-    for name, folder in reports.items():
-        p = Path(folder) / "metrics.json"
-        try:
-            out[name] = json.loads(p.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise InputError(p, f"unreadable evaluation report ({exc.__class__.__name__})") from None
-    return out
+    p = Path(folder) / "metrics.json"
+    try:
+        return json.loads(p.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise InputError(p, f"unreadable evaluation report ({exc.__class__.__name__})") from None
+
+
+def read_reports(reports: Mapping[str, str | os.PathLike]) -> dict[str, dict[str, Any]]:
+    """{row name: metrics.json document} from {row name: report folder}."""
+    return {name: read_report(folder) for name, folder in reports.items()}
 
 
 def mean_report(docs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
@@ -255,12 +257,8 @@ def write_ablation_json(reports: Mapping[str, Any], path: str | os.PathLike, for
     Example:
         >>> write_ablation_json({"full": ["runs/eval_full", "runs/eval_full_s1"]}, "docs/ablation.json")  # doctest: +SKIP
     """
-    docs = {}
-    for name, folders in reports.items():
-        if isinstance(folders, (list, tuple)):
-            docs[name] = mean_report(list(read_reports({str(i): f for i, f in enumerate(folders)}).values()))
-        else:
-            docs[name] = read_reports({name: folders})[name]
+    docs = {name: mean_report([read_report(f) for f in folders]) if isinstance(folders, (list, tuple)) else read_report(folders)
+            for name, folders in reports.items()}
     rows = ablation_rows(docs)
     atomic_write_text(path, json.dumps(rows, indent=2) + "\n", force)
     return rows

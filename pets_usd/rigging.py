@@ -228,10 +228,14 @@ def _arc(line: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
 
 
+def _curve_at(x, xp: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Points of a curve ``points`` [N, 3] parametrised by increasing ``xp`` [N], at ``x`` (scalar or [K]), per axis."""
+    return np.stack([np.interp(x, xp, points[:, a]) for a in range(3)], -1)
+
+
 def _along(line: np.ndarray, arc: np.ndarray, s: float) -> np.ndarray:
     """The point at arc length ``s`` on a polyline (clamped to its ends)."""
-    s = float(np.clip(s, 0.0, arc[-1]))
-    return np.array([np.interp(s, arc, line[:, a]) for a in range(3)])
+    return _curve_at(float(np.clip(s, 0.0, arc[-1])), arc, line)
 
 
 def _smooth(line: np.ndarray, passes: int = 1) -> np.ndarray:
@@ -312,8 +316,7 @@ def _leg_voxels(grid: _Grid, y0: float, height: float):
     for t in tubes:
         if t["open"] or t.get("body") or t.get("dead") or len(t["levels"]) < 2:
             continue
-        ik = np.concatenate([np.stack([np.argwhere(m)[:, 0], np.full(m.sum(), jj), np.argwhere(m)[:, 1]], 1)
-                             for jj, m in t["levels"]])
+        ik = np.concatenate([np.insert(np.argwhere(m), 1, jj, axis=1) for jj, m in t["levels"]])
         top_mask = t["levels"][-1][1]
         key = ("L" if xx[top_mask].mean() > body_x else "R") + ("F" if zz[top_mask].mean() > body_z else "H")
         rank = (len(t["levels"]), len(ik))  # the tallest, then the largest: a leg, not a bump under the belly
@@ -386,7 +389,7 @@ class _Leg:
 
     def section(self, h: float) -> np.ndarray:
         """The centroid of the cross-section at depth ``h`` along the axis (interpolated)."""
-        return np.array([np.interp(h, self.hs[::-1], self.cents[::-1, a]) for a in range(3)])
+        return _curve_at(h, self.hs[::-1], self.cents[::-1])
 
     def joints(self, r_paw: float, front: bool, link: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Elbow/knee, wrist/ankle and paw [3].
@@ -414,7 +417,7 @@ class _Leg:
             paw = _along(self.line, self.arc, s_paw)
             # back up the curve to the first point that far from the paw
             ss = np.linspace(s_paw, self.arc[1], 200)
-            back = np.stack([np.interp(ss, self.arc, self.line[:, a]) for a in range(3)], 1)
+            back = _curve_at(ss, self.arc, self.line)
             far = np.linalg.norm(back - paw, axis=1) >= link
             s_low = float(ss[int(np.argmax(far))] if far.any() else ss[-1])
             low = _along(self.line, self.arc, s_low)
@@ -448,15 +451,16 @@ def _tail_joints(grid: _Grid, base: np.ndarray, y_belly: float) -> np.ndarray:
     keep = (pts[:, 2] <= base[2] + 0.5 * grid.pitch) & (pts[:, 1] > y_belly)
     vox, pts = vox[keep], pts[keep]
     slab = pts[:, 2] >= base[2] - 0.5 * grid.pitch
+    stub = np.stack([base + [0, 0, -grid.pitch * k] for k in range(5)])  # no tail in the mesh: a voxel-spaced stub
     if len(vox) < 5 or not slab.any():
-        return np.stack([base + [0, 0, -grid.pitch * k] for k in range(5)])
+        return stub
     # the tail leaves the base's cross-section where that section is deepest (the rest of it is rump)
     d = grid.dist[tuple(vox.T)]
     src = slab & (d >= 0.5 * d[slab].max())
     vox, src = vox[src | ~slab], src[src | ~slab]
     track = _tube_track(grid, vox, src)
     if len(track) < 3:
-        return np.stack([base + [0, 0, -grid.pitch * k] for k in range(5)])
+        return stub
     line = np.concatenate([base[None], _smooth(np.stack([t[1] for t in track[1:]]), passes=3)])
     arc = _arc(line)
     r_tip = float(np.median([t[2] for t in track[-max(2, len(track) // 4):]]))
