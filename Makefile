@@ -26,4 +26,4 @@ bench:
 	$(PYTHON) benchmarks/bench_scale.py
 
 schema:
-	$(PYTHON) schemas/generate.py
+	$(PYTHON) -m pets_usd.usd.plugins.generate_schema

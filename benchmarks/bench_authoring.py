@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Usd, UsdSkel, Vt
 
-from pets_usd.geometry.rotations import axis_angle_to_quaternion
-from pets_usd.motion import Motion
-from pets_usd.species.quad import quad_skeleton
+from pets_usd.core.geometry.rotations import axis_angle_to_quaternion
+from pets_usd.core.motion import Motion
+from pets_usd.core.species.quad import quad_skeleton
 from pets_usd.usd.animation import write_animation
 
 

@@ -23,8 +23,8 @@ def main() -> None:
     parser.add_argument("--triangles", type=int, default=1_000_000)
     parser.add_argument("--checkpoint", default=None, help="default: the shipped checkpoint")
     args = parser.parse_args()
-    from pets_usd.generate import GenerateConfig, generate, load_generator_model
-    from pets_usd.species.template import default_cat
+    from pets_usd.generate.sampling import GenerateConfig, generate, load_generator_model
+    from pets_usd.core.species.template import default_cat
     from pets_usd.usd.asset import write_cat_asset
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -19,8 +19,8 @@ import torch
 
 
 def _batch(cfg, B: int, gen: torch.Generator) -> dict[str, torch.Tensor]:
-    from pets_usd.geometry.rotations import yaw_matrix
-    from pets_usd.geometry.se3 import make_rigid
+    from pets_usd.core.geometry.rotations import yaw_matrix
+    from pets_usd.core.geometry.se3 import make_rigid
 
     T = cfg.num_steps
     yaw = torch.cumsum(torch.randn(B, T + 1, generator=gen) * 0.02, 1)

@@ -26,8 +26,8 @@ import numpy as np
 
 def build_shot(folder: Path, num_frames: int, seed: int = 7) -> tuple[Path, str]:
     """A cat walking across a procedural room; returns (shot path, how the motion was made)."""
-    from pets_usd.motion import Motion
-    from pets_usd.species.template import default_cat
+    from pets_usd.core.motion import Motion
+    from pets_usd.core.species.template import default_cat
     from pets_usd.synth.rooms import RoomConfig, generate_room, write_scene
     from pets_usd.usd.animation import write_animation
     from pets_usd.usd.asset import write_cat_asset
@@ -41,7 +41,7 @@ def build_shot(folder: Path, num_frames: int, seed: int = 7) -> tuple[Path, str]
     asset = write_cat_asset(cat, folder / "cat.usda", force=True)
     how = "scripted walk"
     try:  # a real generated motion when the default checkpoint is installed
-        from pets_usd.generate import GenerateConfig, generate
+        from pets_usd.generate.sampling import GenerateConfig, generate
 
         res = generate(scene, asset, folder / "shot.usda", GenerateConfig(samples=1, seconds=num_frames / 30.0),
                        auto_start=True, force=True)

@@ -32,8 +32,8 @@ print(json.dumps({"seconds": dt, "triangles": mesh.num_triangles,
 ANIM = r"""
 import json, resource, sys, time
 import numpy as np
-from pets_usd.motion import Motion
-from pets_usd.species.quad import quad_skeleton
+from pets_usd.core.motion import Motion
+from pets_usd.core.species.quad import quad_skeleton
 from pets_usd.usd.animation import read_animation, write_animation
 n = int(sys.argv[2])
 rng = np.random.default_rng(0)

@@ -55,7 +55,7 @@ def main() -> int:
     import torch
 
     torch.set_num_threads(1)
-    from pets_usd.species.template import default_cat
+    from pets_usd.core.species.template import default_cat
 
     default_cat()  # build the template once (forked workers inherit it)
     scenes = 200 if args.full else args.scenes

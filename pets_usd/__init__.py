@@ -11,20 +11,18 @@ from pathlib import Path
 
 __version__ = "0.1.0"
 
-_PLUGIN_DIRS = (
-    Path(__file__).resolve().parent.parent / "plugins",  # source checkout / editable install
-    Path(__file__).resolve().parent / "plugins",  # wheel install (package data)
-)
+#: The project's USD plug-in folder (``plugInfo.json``, ``generatedSchema.usda``, the schema
+#: source), shipped inside the package; point ``PXR_PLUGINPATH_NAME`` here to load the schemas
+#: in a DCC without importing pets_usd.
+PLUGIN_DIR = Path(__file__).resolve().parent / "usd" / "plugins"
 
 
 def _register_schemas() -> None:
     from pxr import Plug
 
-    for folder in _PLUGIN_DIRS:
-        if (folder / "plugInfo.json").is_file():
-            Plug.Registry().RegisterPlugins(str(folder))
-            return
-    raise ImportError("pets_usd: schema plug-in folder not found (looked in %s)" % ", ".join(map(str, _PLUGIN_DIRS)))
+    if not (PLUGIN_DIR / "plugInfo.json").is_file():
+        raise ImportError(f"pets_usd: schema plug-in not found in {PLUGIN_DIR} (a broken install?)")
+    Plug.Registry().RegisterPlugins(str(PLUGIN_DIR))
 
 
 _register_schemas()

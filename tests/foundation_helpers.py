@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pets_usd.geometry.rotations import axis_angle_to_matrix
-from pets_usd.geometry.se3 import make_rigid
-from pets_usd.motion import Motion
+from pets_usd.core.geometry.rotations import axis_angle_to_matrix
+from pets_usd.core.geometry.se3 import make_rigid
+from pets_usd.core.motion import Motion
 
 
 def random_motion(num_frames: int, num_joints: int = 25, seed: int = 0, scale: float = 0.4) -> Motion:

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pets_usd.geometry.rotations import yaw_matrix
-from pets_usd.geometry.se3 import make_rigid, transform_points
+from pets_usd.core.geometry.rotations import yaw_matrix
+from pets_usd.core.geometry.se3 import make_rigid, transform_points
 
 
 def random_yaw_translation(rng: np.random.Generator, max_shift: float = 2.0) -> np.ndarray:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pets_usd.io import atomic_path
+from pets_usd.core.io import atomic_path
 
 VERSION = "1"
 

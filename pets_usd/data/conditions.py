@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pets_usd.geometry.rotations import yaw_matrix, yaw_of
-from pets_usd.geometry.se3 import invert_rigid, make_rigid, transform_points
-from pets_usd.species.template import CatTemplate
+from pets_usd.core.geometry.rotations import yaw_matrix, yaw_of
+from pets_usd.core.geometry.se3 import invert_rigid, make_rigid, transform_points
+from pets_usd.core.species.template import CatTemplate
 from pets_usd.usd.scene import SceneMesh
 
 

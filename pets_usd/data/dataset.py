@@ -15,7 +15,7 @@ One sample (``__getitem__``) is a window of T + 1 frames, as torch tensors:
 - ``dg`` float32 [T, 9]: ``inv(g[t-1]) @ g[t]`` as 6D rotation + translation.
 - ``a`` float32 [T+1, J, 3]: joint axis-angle.
 - ``jump`` bool [T+1]: frames labelled ``jump_up`` / ``jump_down``.
-- ``labels`` int64 [T+1]: ids into :data:`pets_usd.motion.BEHAVIOURS` (unknown or missing -> 0, idle).
+- ``labels`` int64 [T+1]: ids into :data:`pets_usd.core.motion.BEHAVIOURS` (unknown or missing -> 0, idle).
 
 The start frame and conditions come from :func:`pets_usd.data.conditions.build_conditions`,
 the same code the generator uses.
@@ -38,8 +38,8 @@ from pathlib import Path
 import numpy as np
 
 from pets_usd.data.cache import ArrayCache, file_key
-from pets_usd.errors import InputError
-from pets_usd.motion import BEHAVIOURS, JUMP_BEHAVIOURS
+from pets_usd.core.errors import InputError
+from pets_usd.core.motion import BEHAVIOURS, JUMP_BEHAVIOURS
 
 log = logging.getLogger(__name__)
 
@@ -305,7 +305,7 @@ class ClipDataset:
 
         from pets_usd.data.augment import apply_to_world, random_yaw_translation
         from pets_usd.data.conditions import ConditionConfig, build_conditions
-        from pets_usd.geometry.se3 import invert_rigid, rigid_to_9d
+        from pets_usd.core.geometry.se3 import invert_rigid, rigid_to_9d
         from pets_usd.usd.scene import SceneMesh
 
         clip, s = self.window(index)
@@ -358,8 +358,8 @@ def _template_arrays(t) -> dict[str, np.ndarray]:
 
 
 def _template_from(a, meta):
-    from pets_usd.species.quad import QUAD_NAMES, QUAD_SYMMETRY, Skeleton
-    from pets_usd.species.template import CatTemplate
+    from pets_usd.core.species.quad import QUAD_NAMES, QUAD_SYMMETRY, Skeleton
+    from pets_usd.core.species.template import CatTemplate
 
     names = tuple(meta["names"])
     sym = QUAD_SYMMETRY if names == QUAD_NAMES else ()

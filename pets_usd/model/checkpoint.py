@@ -12,8 +12,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from pets_usd.errors import InputError, PetsError
-from pets_usd.io import atomic_path, atomic_write_text
+from pets_usd.core.errors import InputError, PetsError
+from pets_usd.core.io import atomic_path, atomic_write_text
 
 FORMAT = "pets-usd-motion-model"
 FORMAT_VERSION = 1

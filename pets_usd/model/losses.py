@@ -9,8 +9,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from pets_usd.geometry.chamfer import chamfer
-from pets_usd.geometry.se3 import transform_points
+from pets_usd.core.geometry.chamfer import chamfer
+from pets_usd.core.geometry.se3 import transform_points
 
 
 def kl_normal(mu: Tensor, logvar: Tensor) -> Tensor:

@@ -7,7 +7,7 @@ from typing import Mapping
 import torch
 from torch import Tensor, nn
 
-from pets_usd.geometry.se3 import invert_rigid, rigid_from_9d, rigid_to_9d
+from pets_usd.core.geometry.se3 import invert_rigid, rigid_from_9d, rigid_to_9d
 from pets_usd.model.articulation_vae import ArticulationVAE
 from pets_usd.model.config import ModelConfig
 from pets_usd.model.losses import floating_loss, kl_normal, l1

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from pxr import Gf, Usd, UsdGeom
 
-from pets_usd.errors import PetsError
+from pets_usd.core.errors import PetsError
 from pets_usd.render.meshes import TRAVERSAL, gf_to_numpy
 
 

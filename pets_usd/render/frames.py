@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 from pxr import Usd
 
-from pets_usd.errors import InputError
-from pets_usd.io import check_writable
+from pets_usd.core.errors import InputError
+from pets_usd.core.io import check_writable
 from pets_usd.render.camera import FramingConfig
 from pets_usd.render.colour import oiio_colour_space, to_display8
 from pets_usd.usd.stage import open_stage

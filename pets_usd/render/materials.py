@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Sdf, UsdShade
 
-from pets_usd.errors import PetsError
+from pets_usd.core.errors import PetsError
 
 log = logging.getLogger(__name__)
 

@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Gf, Usd, UsdGeom, UsdShade, UsdSkel
 
-from pets_usd.errors import InputError
-from pets_usd.geometry.mesh import vertex_normals
+from pets_usd.core.errors import InputError
+from pets_usd.core.geometry.mesh import vertex_normals
 
 log = logging.getLogger(__name__)
 

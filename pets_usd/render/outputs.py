@@ -1,6 +1,6 @@
 """Image and movie files: EXR, PNG, animated GIF, MP4 and contact sheets.
 
-Every file is written through :func:`pets_usd.io.atomic_path`, so a failed or
+Every file is written through :func:`pets_usd.core.io.atomic_path`, so a failed or
 interrupted render never leaves a half-written file and a user's file is never
 replaced without ``force``.
 """
@@ -14,8 +14,8 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
-from pets_usd.errors import PetsError
-from pets_usd.io import atomic_path
+from pets_usd.core.errors import PetsError
+from pets_usd.core.io import atomic_path
 
 FORMATS = ("exr", "png", "gif", "mp4")
 

@@ -214,7 +214,7 @@ class StageScene:
         try:
             self.scene = mi.load_dict(scene_dict)
         except Exception as exc:  # Mitsuba raises RuntimeError with a long message
-            from pets_usd.errors import PetsError
+            from pets_usd.core.errors import PetsError
 
             raise PetsError(f"{stage.GetRootLayer().identifier}: Mitsuba could not build the scene: {str(exc).splitlines()[0]}") from exc
         self.params = mi.traverse(self.scene)

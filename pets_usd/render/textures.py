@@ -30,7 +30,7 @@ from typing import Callable, Protocol, runtime_checkable
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
-from pets_usd.errors import OutputExistsError, PetsError
+from pets_usd.core.errors import OutputExistsError, PetsError
 
 COAT_PRESETS = ("orange_tabby", "black", "white", "calico", "grey_tabby")
 SURFACE_PRESETS = ("wood", "fabric", "carpet", "tile")

@@ -81,7 +81,7 @@ def activate_variant(name: str = "auto"):
     if variant.startswith("llvm"):
         lib = find_libllvm19()
         if lib is None:
-            from pets_usd.errors import PetsError
+            from pets_usd.core.errors import PetsError
 
             raise PetsError(f"variant {variant}: libLLVM 19 not found (apt-get install libllvm19, or use scalar_rgb)")
         os.environ.setdefault("DRJIT_LIBLLVM_PATH", lib)

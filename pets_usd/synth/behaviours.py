@@ -4,7 +4,7 @@ A :class:`ClipBuilder` holds the cat's state (ground pose, support surface, plan
 and appends one behaviour after another as per-frame *body keys*: the root pose, the
 spine / head / tail articulation, the paw ground points and orientations and which paws
 are in contact, and the behaviour label. :meth:`ClipBuilder.to_motion` then solves the legs
-analytically (:mod:`pets_usd.synth.legs`) so stance paws sit exactly on their surface.
+analytically (:mod:`pets_usd.core.kinematics.legs`) so stance paws sit exactly on their surface.
 
 Conventions: ground pose = (x, z, yaw) on a surface of height h, yaw turning +Z towards +X;
 body pitch > 0 lifts the nose. Speeds and accelerations are cat-like: walk 0.5-0.9 m/s,
@@ -18,12 +18,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pets_usd.geometry.rotations import axis_angle_to_matrix, yaw_matrix
+from pets_usd.core.geometry.rotations import axis_angle_to_matrix, yaw_matrix
 from pets_usd.synth.gait import TURN, WALK, Gait, ground_to_world, step_feet  # WALK: doctest
-from pets_usd.synth.legs import leg_chains, solve_legs
+from pets_usd.core.kinematics.legs import STAND_CROUCH, leg_chains, solve_legs
 
 G = 9.81
-STAND_CROUCH = 0.025  # metres the body is lowered while standing (legs slightly bent)
 WALK_TWIST = 1.3  # radians a cat turns into a path while setting off (more: it turns in place first)
 SIT_TAIL_LIFT = 0.2  # radians the tail is raised above the body line when sitting
 
@@ -74,7 +73,7 @@ class CatRig:
         if self.template is None:
             self._sit_pitch = 0.42
             return self._sit_pitch
-        from pets_usd.skinning import pose_points
+        from pets_usd.core.kinematics.skinning import pose_points
 
         tpl = self.template
         dom = tpl.dominant_joint()
@@ -140,11 +139,11 @@ class CatState:
 
 
 class ClipBuilder:
-    """Append behaviours to a clip and turn it into a :class:`~pets_usd.motion.Motion`.
+    """Append behaviours to a clip and turn it into a :class:`~pets_usd.core.motion.Motion`.
 
     Example:
         >>> import numpy as np
-        >>> from pets_usd.species.quad import quad_skeleton
+        >>> from pets_usd.core.species.quad import quad_skeleton
         >>> from pets_usd.synth.furniture import Surface
         >>> floor = Surface("floor", 0.0, (-2, -2), (2, 2), "floor")
         >>> b = ClipBuilder(CatRig(quad_skeleton()), np.random.default_rng(0), floor, np.zeros(2), 0.0)
@@ -440,8 +439,8 @@ class ClipBuilder:
         return Keys.concat(self.segments)
 
     def to_motion(self, keys: Keys | None = None):
-        """Solve the legs and return the clip as a :class:`~pets_usd.motion.Motion` (+ its keys)."""
-        from pets_usd.motion import Motion
+        """Solve the legs and return the clip as a :class:`~pets_usd.core.motion.Motion` (+ its keys)."""
+        from pets_usd.core.motion import Motion
 
         k = self.keys() if keys is None else keys
         root = body_roots(k)

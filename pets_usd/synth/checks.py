@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pets_usd.skinning import pose_points
+from pets_usd.core.kinematics.skinning import pose_points
 
 
 @dataclass(frozen=True)

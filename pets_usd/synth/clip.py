@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pets_usd.motion import JUMP_BEHAVIOURS, Motion
+from pets_usd.core.motion import JUMP_BEHAVIOURS, Motion
 from pets_usd.synth.behaviours import CatRig, ClipBuilder, Keys
 from pets_usd.synth.checks import make_probe, penetration_depth, skin, sole_heights
 from pets_usd.synth.planner import PlannerConfig, RoomPlanner, choose_and_build
@@ -72,7 +72,7 @@ def make_clip(room, template, rng: np.random.Generator, config: ClipConfig = Cli
 
     Example:
         >>> import numpy as np
-        >>> from pets_usd.species.template import default_cat
+        >>> from pets_usd.core.species.template import default_cat
         >>> from pets_usd.synth.rooms import generate_room
         >>> clip = make_clip(generate_room(np.random.default_rng(0)), default_cat(), np.random.default_rng(1))
         >>> 180 <= clip.motion.num_frames <= 300

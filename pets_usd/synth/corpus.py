@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pets_usd.errors import OutputExistsError
+from pets_usd.core.errors import OutputExistsError
 from pets_usd.synth.clip import ClipConfig, make_clip
 from pets_usd.synth.rooms import RoomConfig, generate_room, write_scene
 
@@ -52,7 +52,7 @@ def clip_name(i: int, j: int) -> str:
 
 def _build_scene(job) -> dict:
     """Worker: write one room and its clips; returns a small summary for the manifest."""
-    from pets_usd.species.template import default_cat
+    from pets_usd.core.species.template import default_cat
     from pets_usd.synth.behaviours import CatRig
     from pets_usd.synth.planner import RoomPlanner
     from pets_usd.usd.animation import write_animation
@@ -97,8 +97,8 @@ def build_corpus(out_dir: str | os.PathLike, config: CorpusConfig = CorpusConfig
         >>> import tempfile
         >>> m = build_corpus(tempfile.mkdtemp(), CorpusConfig(scenes=1, clips_per_scene=1))  # doctest: +SKIP
     """
-    from pets_usd.io import atomic_write_text
-    from pets_usd.species.template import default_cat
+    from pets_usd.core.io import atomic_write_text
+    from pets_usd.core.species.template import default_cat
     from pets_usd.usd.asset import write_cat_asset
 
     out = Path(out_dir)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pets_usd.motion import BEHAVIOURS, JUMP_BEHAVIOURS
+from pets_usd.core.motion import BEHAVIOURS, JUMP_BEHAVIOURS
 
 
 @dataclass
@@ -88,7 +88,7 @@ class CorpusStats:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        from pets_usd.io import atomic_path
+        from pets_usd.core.io import atomic_path
 
         fig, ax = plt.subplots(1, 3, figsize=(14, 4))
         names = [b for b in BEHAVIOURS if b in self.label_frames]
@@ -112,7 +112,7 @@ def iter_motions(folder: str | os.PathLike, progress: bool = False):
     from pxr import Usd
 
     from pets_usd.data.dataset import _animated_pet, find_shots
-    from pets_usd.errors import InputError
+    from pets_usd.core.errors import InputError
     from pets_usd.usd.animation import read_animation
     from pets_usd.usd.asset import open_stage
 

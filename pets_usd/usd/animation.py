@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
 
-from pets_usd.errors import InputError
-from pets_usd.geometry.rotations import axis_angle_to_quaternion, matrix_to_quaternion, quaternion_to_axis_angle
-from pets_usd.motion import Motion
-from pets_usd.species.quad import Skeleton
+from pets_usd.core.errors import InputError
+from pets_usd.core.geometry.rotations import axis_angle_to_quaternion, matrix_to_quaternion, quaternion_to_axis_angle
+from pets_usd.core.motion import Motion
+from pets_usd.core.species.quad import Skeleton
 from pets_usd.usd.schema import ATTR_BEHAVIOR, BEHAVIOR_API, Provenance, apply_provenance, np_matrix
 from pets_usd.usd.stage import CANONICAL, StageFrame, save_stage, set_stage_metadata
 

@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdShade, UsdSkel, Vt
 
-from pets_usd.errors import InputError
-from pets_usd.geometry.mesh import fan_triangulate, vertex_normals
-from pets_usd.species.quad import Skeleton
-from pets_usd.species.template import CatTemplate
+from pets_usd.core.errors import InputError
+from pets_usd.core.geometry.mesh import fan_triangulate, vertex_normals
+from pets_usd.core.species.quad import Skeleton
+from pets_usd.core.species.template import CatTemplate
 from pets_usd.usd.schema import (
     ATTR_LIMB_JOINTS,
     ATTR_PAW_JOINTS,
@@ -118,7 +118,7 @@ def write_cat_asset(template: CatTemplate, path: str | os.PathLike, skinning: st
 
     Example:
         >>> import tempfile, os
-        >>> from pets_usd.species.template import default_cat
+        >>> from pets_usd.core.species.template import default_cat
         >>> p = write_cat_asset(default_cat(), os.path.join(tempfile.mkdtemp(), "cat.usda"))
         >>> p.name
         'cat.usda'
@@ -196,7 +196,7 @@ def read_cat_asset(path_or_stage, root_path: str | None = None) -> CatTemplate:
     if LIMB_API in skel_prim.GetAppliedSchemas():
         limb = tuple(tokens.index(str(t)) for t in skel_prim.GetAttribute(ATTR_LIMB_JOINTS).Get() or [] if str(t) in tokens)
         paw = tuple(tokens.index(str(t)) for t in skel_prim.GetAttribute(ATTR_PAW_JOINTS).Get() or [] if str(t) in tokens)
-    from pets_usd.species.quad import QUAD_LIMB_JOINTS, QUAD_NAMES, QUAD_PAW_JOINTS, QUAD_SYMMETRY
+    from pets_usd.core.species.quad import QUAD_LIMB_JOINTS, QUAD_NAMES, QUAD_PAW_JOINTS, QUAD_SYMMETRY
 
     symmetry = QUAD_SYMMETRY if names == QUAD_NAMES else ()
     if names == QUAD_NAMES and not limb:

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from pxr import Usd, UsdGeom, UsdSkel
 
-from pets_usd.errors import InputError
-from pets_usd.geometry.mesh import fan_triangulate
+from pets_usd.core.errors import InputError
+from pets_usd.core.geometry.mesh import fan_triangulate
 from pets_usd.usd.stage import StageFrame
 
 _PURPOSES = (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Usd
 
-from pets_usd.io import atomic_path
+from pets_usd.core.io import atomic_path
 from pets_usd.usd.scene import SceneMesh, read_scene_geometry
 
 _VERSION = "1"

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from pxr import Kind, Sdf, Usd, UsdGeom
 
-from pets_usd.io import atomic_path
+from pets_usd.core.io import atomic_path
 from pets_usd.usd.stage import StageFrame, relative_asset_path, set_stage_metadata
 
 VARIANT_SET = "motion"

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
-from pets_usd.errors import InputError
-from pets_usd.io import atomic_path
+from pets_usd.core.errors import InputError
+from pets_usd.core.io import atomic_path
 
 AUTHORING_TOOL = "pets-usd"
 

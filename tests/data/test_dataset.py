@@ -7,10 +7,10 @@ import pytest
 import torch
 
 from pets_usd.data import ClipDataset, DataConfig
-from pets_usd.errors import InputError
-from pets_usd.geometry.rotations import yaw_of
-from pets_usd.geometry.se3 import rigid_from_9d
-from pets_usd.motion import BEHAVIOURS
+from pets_usd.core.errors import InputError
+from pets_usd.core.geometry.rotations import yaw_of
+from pets_usd.core.geometry.se3 import rigid_from_9d
+from pets_usd.core.motion import BEHAVIOURS
 
 T = 32
 

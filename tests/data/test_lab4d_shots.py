@@ -1,4 +1,4 @@
-"""The dataset reads Lab4D imports (shots written by pets_usd.importers.lab4d) like the corpus."""
+"""The dataset reads Lab4D imports (shots written by pets_usd.ingest.lab4d) like the corpus."""
 
 from __future__ import annotations
 
@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "importers"))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "ingest"))
 
 
 def test_lab4d_import_reads_as_clips(tmp_path):
     from lab4d_fixtures import write_lab4d_export
 
     from pets_usd.data import ClipDataset, DataConfig
-    from pets_usd.importers.lab4d import Lab4DImportConfig, import_lab4d
+    from pets_usd.ingest.lab4d import Lab4DImportConfig, import_lab4d
     from pets_usd.usd.animation import read_animation
 
     fx = write_lab4d_export(tmp_path / "export", layout="ppr", num_frames=12, with_bg=True, max_vertices=1500)
@@ -30,12 +30,12 @@ def test_lab4d_import_reads_as_clips(tmp_path):
     m = read_animation(out["shot"])
     assert np.allclose(x["a"].numpy(), m.so3[:9], atol=1e-5)
     expected = m.labels[:9] if m.labels else ["idle"] * 9
-    from pets_usd.motion import BEHAVIOURS
+    from pets_usd.core.motion import BEHAVIOURS
 
     assert [BEHAVIOURS[i] if expected[0] in BEHAVIOURS else "idle" for i in x["labels"].tolist()] == [
         e if e in BEHAVIOURS else "idle" for e in expected]
     # its limb points are the imported asset's, not the default template's
-    from pets_usd.species.template import default_cat
+    from pets_usd.core.species.template import default_cat
 
     assert not np.allclose(ds.template_of(0).points[:10], default_cat().points[:10])
 

@@ -7,8 +7,8 @@ import math
 import pytest
 import torch
 
-from pets_usd.geometry.rotations import axis_angle_to_matrix, yaw_matrix
-from pets_usd.geometry.se3 import invert_rigid, make_rigid, rigid_to_9d
+from pets_usd.core.geometry.rotations import axis_angle_to_matrix, yaw_matrix
+from pets_usd.core.geometry.se3 import invert_rigid, make_rigid, rigid_to_9d
 from pets_usd.model.config import ModelConfig
 
 

@@ -8,7 +8,7 @@ import pickle
 import pytest
 import torch
 
-from pets_usd.errors import InputError
+from pets_usd.core.errors import InputError
 from pets_usd.model import MotionModel, load_model, save_model
 from pets_usd.model.checkpoint import DEFAULT_CHECKPOINT, load_default_model
 from tests.model.conftest import synthetic_clip, tiny_config

@@ -11,12 +11,12 @@ from pathlib import Path
 
 from pxr import Sdf
 
-from pets_usd.io import atomic_path, remove_stale_temporaries
+from pets_usd.core.io import atomic_path, remove_stale_temporaries
 
 WRITER = r"""
 import sys, numpy as np
-from pets_usd.motion import Motion
-from pets_usd.species.quad import quad_skeleton
+from pets_usd.core.motion import Motion
+from pets_usd.core.species.quad import quad_skeleton
 from pets_usd.usd.animation import write_animation
 n = int(sys.argv[2])
 m = Motion(30.0, np.repeat(np.eye(4)[None], n, 0), np.full((n, 25, 3), 0.1))

@@ -23,7 +23,7 @@ def corpus(tmp_path_factory):
     stages["garbage.usdz"] = d / "stages" / "garbage.usdz"
     stages["garbage"] = d / "stages" / "garbage.usda"
     ckpts = write_bad_checkpoints(d / "ckpt")
-    from pets_usd.species.template import default_cat
+    from pets_usd.core.species.template import default_cat
     from pets_usd.usd.asset import write_cat_asset
 
     cat = write_cat_asset(default_cat(), d / "cat.usda")
@@ -78,7 +78,7 @@ def test_render(corpus, tmp_path, name):
 @pytest.mark.parametrize("name", ["pickled", "truncated"])
 def test_corrupted_checkpoints(corpus, tmp_path, name):
     stages, ckpts, cat = corpus
-    from tests.test_generate import make_room
+    from tests.generate.test_sampling import make_room
 
     room = make_room(tmp_path / "room.usda")
     r = run_cli("generate", "--scene", room, "--pet", cat, "--start", "0,0,0", "--checkpoint", ckpts[name],

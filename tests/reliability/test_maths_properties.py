@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from pets_usd.geometry.rotations import (
+from pets_usd.core.geometry.rotations import (
     axis_angle_to_matrix,
     matrix_to_axis_angle,
     matrix_to_quaternion,
@@ -15,9 +15,9 @@ from pets_usd.geometry.rotations import (
     quaternion_to_matrix,
     rot6d_to_matrix,
 )
-from pets_usd.geometry.se3 import invert_rigid, make_rigid, transform_points
-from pets_usd.skinning import skin_points, skinning_transforms
-from pets_usd.species.quad import quad_skeleton
+from pets_usd.core.geometry.se3 import invert_rigid, make_rigid, transform_points
+from pets_usd.core.kinematics.skinning import skin_points, skinning_transforms
+from pets_usd.core.species.quad import quad_skeleton
 
 finite = st.floats(-4.0, 4.0, allow_nan=False, allow_infinity=False)
 vec3 = arrays(np.float64, 3, elements=finite)

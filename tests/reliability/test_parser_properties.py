@@ -11,9 +11,9 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pets_usd.errors import InputError
-from pets_usd.importers.bvh import parse_bvh
-from pets_usd.importers.lab4d import read_export
+from pets_usd.core.errors import InputError
+from pets_usd.ingest.bvh import parse_bvh
+from pets_usd.ingest.lab4d import read_export
 
 ORDERS = ["Xrotation Yrotation Zrotation", "Zrotation Xrotation Yrotation", "Yrotation Zrotation Xrotation"]
 
@@ -82,7 +82,7 @@ def test_damaged_bvh_is_an_input_error_or_parses(depth, frames, where, damage):
 @given(st.sampled_from(["field2cam", "t_articulation", "joint_so3"]), st.sampled_from(["drop", "nan", "shape", "scale"]),
        st.integers(0, 5))
 def test_damaged_lab4d_motion_is_an_input_error(key, damage, frame):
-    from tests.importers.lab4d_fixtures import write_lab4d_export
+    from tests.ingest.lab4d_fixtures import write_lab4d_export
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "export"

@@ -13,7 +13,7 @@ import time
 import pytest
 from safetensors.torch import load_file
 
-from tests.test_train import TINY_JSON
+from tests.model.test_train import TINY_JSON
 
 CONFIG = {"model": TINY_JSON["model"],
           "train": {"steps": 40, "batch_size": 4, "val_every": 1000, "checkpoint_every": 5, "augment_draws": 1}}

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pets_usd.motion import Motion
-from pets_usd.species.template import default_cat
+from pets_usd.core.motion import Motion
+from pets_usd.core.species.template import default_cat
 from pets_usd.usd.animation import write_animation
 from pets_usd.usd.asset import write_cat_asset
 from pets_usd.usd.shot import write_shot

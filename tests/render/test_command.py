@@ -6,7 +6,7 @@ import argparse
 
 import pytest
 
-from pets_usd.cli import build_parser, main
+from pets_usd.cli.main import build_parser, main
 from tests.render import stages
 
 

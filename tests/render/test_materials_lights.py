@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pets_usd.errors import InputError
+from pets_usd.core.errors import InputError
 from pets_usd.render import render_stage
 from pets_usd.render.outputs import read_image
 from pets_usd.usd.validate import validate_layer

@@ -100,7 +100,7 @@ def test_gif_and_mp4_have_the_requested_frame_count(tmp_path, tiny):
 
 
 def test_refuses_to_overwrite_without_force(tmp_path, tiny):
-    from pets_usd.errors import OutputExistsError
+    from pets_usd.core.errors import OutputExistsError
 
     path = stages.cube_on_plane_stage(tmp_path / "cube.usda")
     render_stage(path, tmp_path / "out", tiny(frames=(1, 1)))

@@ -95,7 +95,7 @@ def test_real_usd_wg_assets_render(shared_data, tmp_path, tiny, name):
 
 
 def test_shot_motion_variant_selection(cat_shot, tmp_path, tiny):
-    from pets_usd.errors import InputError
+    from pets_usd.core.errors import InputError
 
     res = render_stage(cat_shot, tmp_path / "walk", tiny(frames=(0, 0), variant_selections={"motion": "walk"}))
     assert len(res.png) == 1

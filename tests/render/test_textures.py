@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pxr import Sdf, Usd, UsdShade
 
-from pets_usd.errors import OutputExistsError, PetsError
+from pets_usd.core.errors import OutputExistsError, PetsError
 from pets_usd.render import PRESETS, ProceduralTexturer, Texturer, TextureMaps, TextureRequest, apply_texture_preset
 from pets_usd.render.outputs import read_image
 from pets_usd.usd.validate import validate_layer
@@ -93,7 +93,7 @@ def test_unknown_preset_and_bad_target(tmp_path):
 
 def test_coat_back_and_belly_follow_the_template_uvs():
     """Sample the coat at the real template's UVs: the spine is the dark, striped part, the belly pale."""
-    from pets_usd.species.template import default_cat
+    from pets_usd.core.species.template import default_cat
 
     cat = default_cat()
     p, uv = cat.points, cat.uvs

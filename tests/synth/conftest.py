@@ -8,7 +8,7 @@ import pytest
 
 @pytest.fixture(scope="session")
 def cat():
-    from pets_usd.species.template import default_cat
+    from pets_usd.core.species.template import default_cat
 
     return default_cat()
 

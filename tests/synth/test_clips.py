@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pets_usd.motion import BEHAVIOURS, JUMP_BEHAVIOURS
+from pets_usd.core.motion import BEHAVIOURS, JUMP_BEHAVIOURS
 from pets_usd.synth.checks import make_probe, penetration_depth, skin, sole_heights
 from pets_usd.synth.surfaces import support_height
 

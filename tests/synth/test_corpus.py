@@ -109,7 +109,7 @@ def test_forced_rebuild_removes_stale_clips(tmp_path):
 
 def test_written_clips_keep_the_cat_out_of_the_furniture(tiny):
     """The motions as read back from the USD shots, skinned with the full mesh, stay out of every box."""
-    from pets_usd.species.template import default_cat
+    from pets_usd.core.species.template import default_cat
     from pets_usd.synth.checks import penetration_depth, skin
     from pets_usd.synth.rooms import generate_room
     from pets_usd.usd.animation import read_animation

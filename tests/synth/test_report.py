@@ -36,7 +36,7 @@ def test_stats_match_the_manifest(corpus):
 
 
 def test_jump_heights_and_path_lengths_are_measured():
-    from pets_usd.motion import Motion
+    from pets_usd.core.motion import Motion
 
     n = 40
     root = np.repeat(np.eye(4)[None], n, 0)
@@ -65,7 +65,7 @@ def test_cli_prints_and_plots(corpus, tmp_path):
 
 
 def test_back_to_back_jumps_are_two_jumps():
-    from pets_usd.motion import Motion
+    from pets_usd.core.motion import Motion
 
     n = 30
     root = np.repeat(np.eye(4)[None], n, 0)

@@ -94,7 +94,7 @@ def test_scene_layer_validates_with_metadata(tmp_path):
 
 
 def test_write_scene_refuses_to_overwrite(tmp_path):
-    from pets_usd.errors import OutputExistsError
+    from pets_usd.core.errors import OutputExistsError
 
     room = generate_room(np.random.default_rng(1))
     write_scene(room, tmp_path / "room.usda")

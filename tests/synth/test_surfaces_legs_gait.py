@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pets_usd.synth.gait import TROT, WALK, step_feet
-from pets_usd.synth.legs import leg_chains, rest_ground_points, solve_legs
+from pets_usd.core.kinematics.legs import leg_chains, rest_ground_points, solve_legs
 from pets_usd.synth.rooms import generate_room
 from pets_usd.synth.surfaces import STAND_PAW_RECT, support_height, surface_map
 
@@ -42,7 +42,7 @@ def test_support_height_picks_highest_surface_below():
 
 
 def test_ik_bends_elbows_back_and_knees_forward(cat):
-    from pets_usd.skinning import joint_world_positions
+    from pets_usd.core.kinematics.skinning import joint_world_positions
 
     sk = cat.skeleton
     legs = leg_chains(sk)
@@ -61,8 +61,8 @@ def test_ik_bends_elbows_back_and_knees_forward(cat):
 
 def test_ik_reaches_targets_and_soles_sit_on_the_surface(cat):
     from pets_usd.synth.checks import make_probe, skin, sole_heights
-    from pets_usd.motion import Motion
-    from pets_usd.skinning import joint_world_positions
+    from pets_usd.core.motion import Motion
+    from pets_usd.core.kinematics.skinning import joint_world_positions
 
     sk = cat.skeleton
     legs = leg_chains(sk)

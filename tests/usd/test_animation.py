@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdSkel
 
-from pets_usd.geometry.rotations import axis_angle_to_matrix
-from pets_usd.skinning import pose_points
-from pets_usd.species.template import default_cat
+from pets_usd.core.geometry.rotations import axis_angle_to_matrix
+from pets_usd.core.kinematics.skinning import pose_points
+from pets_usd.core.species.template import default_cat
 from pets_usd.usd.animation import read_animation, write_animation
 from pets_usd.usd.asset import write_cat_asset
 from pets_usd.usd.schema import Provenance, read_provenance

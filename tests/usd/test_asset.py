@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from pxr import Usd, UsdSkel
 
-from pets_usd.errors import OutputExistsError
-from pets_usd.skinning import skin_points, skinning_transforms
-from pets_usd.species.template import default_cat
+from pets_usd.core.errors import OutputExistsError
+from pets_usd.core.kinematics.skinning import skin_points, skinning_transforms
+from pets_usd.core.species.template import default_cat
 from pets_usd.usd.asset import read_cat_asset, write_cat_asset
 from pets_usd.usd.validate import validate_layer
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from pxr import Gf, Sdf, Usd, UsdGeom
 
-from pets_usd.errors import InputError
+from pets_usd.core.errors import InputError
 from pets_usd.usd.scene import read_scene_geometry
 from pets_usd.usd.scene_cache import cached_scene_geometry
 

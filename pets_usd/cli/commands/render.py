@@ -1,0 +1,95 @@
+"""``pets-usd render``: render a USD stage with Mitsuba 3 (thin layer over pets_usd.render)."""
+
+from __future__ import annotations
+
+DESCRIPTION = (
+    "Render any USD stage on the CPU with Mitsuba 3: meshes (skinned ones posed by UsdSkel at every frame), "
+    "UsdPreviewSurface materials, UsdLux lights (a default rig when there are none) and UsdGeom cameras. "
+    "Writes linear half-float EXR with metadata, sRGB PNG, animated GIF, H.264 MP4 and a contact sheet. "
+    "Without --camera or --auto-camera the stage's first camera is used, or automatic framing when it has none."
+)
+
+
+def _key_value(text: str) -> tuple[str, str]:
+    import argparse
+
+    key, sep, value = text.partition("=")
+    if not sep or not key or not value:
+        raise argparse.ArgumentTypeError(f"{text!r} is not KEY=VALUE")
+    return key, value
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    import argparse
+
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not WxH (e.g. 320x240)") from None
+    if w < 1 or h < 1 or w * h > 16384 * 16384:
+        raise argparse.ArgumentTypeError(f"{text!r}: width and height must be positive")
+    return w, h
+
+
+def add_parser(sub, name, help_text):
+    p = sub.add_parser(name, help=help_text, description=DESCRIPTION)
+    p.add_argument("stage", metavar="STAGE", help="USD layer to render (.usda, .usdc, .usdz)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT_DIR", help="output folder (png/, exr/, movie, contact sheet)")
+    p.add_argument("--frames", metavar="A:B[:STEP]", help="time codes to render, inclusive (default: the stage's start..end)")
+    cam = p.add_mutually_exclusive_group()
+    cam.add_argument("--camera", metavar="PRIM", help="UsdGeom.Camera prim path to render through")
+    cam.add_argument("--auto-camera", action="store_true",
+                     help="frame every SkelRoot's whole path over the frames from a three-quarter view "
+                          "(the whole stage when it has no SkelRoot), keeping the scene around it")
+    p.add_argument("--res", type=_resolution, default=(320, 240), metavar="WxH", help="image size (default 320x240)")
+    p.add_argument("--spp", type=int, default=16, metavar="N", help="samples per pixel (default 16)")
+    p.add_argument("--max-depth", type=int, default=4, metavar="N", help="path-tracer path length (default 4)")
+    p.add_argument("--variant", choices=["auto", "llvm_ad_rgb", "scalar_rgb"], default="auto",
+                   help="Mitsuba variant; auto = llvm_ad_rgb when libLLVM 19 is installed, else scalar_rgb (default auto)")
+    p.add_argument("--format", default="png,mp4", metavar="LIST",
+                   help="comma-separated outputs among exr,png,gif,mp4 (default png,mp4)")
+    p.add_argument("--contact-sheet", action="store_true", help="also write a PNG grid of evenly spaced frames")
+    p.add_argument("--contact-sheet-frames", type=int, default=12, metavar="N", help="frames on the contact sheet (default 12)")
+    p.add_argument("--variant-set", type=_key_value, action="append", default=[], metavar="NAME=VALUE",
+                   help="select VALUE in variant set NAME on every prim that has it (repeatable; the stage file is not edited)")
+    p.add_argument("--texture", type=_key_value, action="append", default=[], metavar="PRIM=PRESET",
+                   help="bind a procedural texture preset to a Material or Mesh prim for this render (repeatable); presets: "
+                        "orange_tabby, black, white, calico, grey_tabby, wood, fabric, carpet, tile")
+    p.add_argument("--working-space", choices=["srgb", "acescg"], default="srgb",
+                   help="read the render's RGB as linear sRGB (default) or ACEScg for the display encoding")
+    p.add_argument("--exposure", type=float, default=0.0, metavar="STOPS", help="display exposure for PNG/GIF/MP4 (EXR stays linear)")
+    p.add_argument("--fps", type=float, metavar="FPS", help="movie frame rate (default: the stage's timeCodesPerSecond / STEP)")
+    p.add_argument("--seed", type=int, default=0, help="sampler seed (same seed, identical images; default 0)")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def run(args) -> int:
+    from pets_usd.cli.main import CLIError
+    from pets_usd.render import RenderSettings, render_stage
+    from pets_usd.render.frames import parse_frame_range
+
+    try:
+        frames, step = None, 1.0
+        if args.frames:
+            a, b, step = parse_frame_range(args.frames)
+            frames = (a, b)
+        settings = RenderSettings(
+            width=args.res[0], height=args.res[1], spp=args.spp, max_depth=args.max_depth, variant=args.variant,
+            frames=frames, step=step, camera=args.camera, auto_camera=args.auto_camera,
+            formats=tuple(args.format.split(",")), contact_sheet=args.contact_sheet,
+            contact_sheet_frames=args.contact_sheet_frames, variant_selections=dict(args.variant_set),
+            textures=dict(args.texture), working_space=args.working_space, exposure=args.exposure, fps=args.fps,
+            seed=args.seed, force=args.force, progress=not args.quiet,
+        )
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    result = render_stage(args.stage, args.output, settings)
+    written = len(result.png) + len(result.exr) + sum(x is not None for x in (result.gif, result.mp4, result.contact_sheet))
+    print(f"rendered {len(result.times)} frames with {result.variant} through {result.camera} "
+          f"({result.seconds_per_frame:.2f} s/frame); wrote {written} files to {args.output}")
+    for label, path in (("mp4", result.mp4), ("gif", result.gif), ("contact sheet", result.contact_sheet)):
+        if path is not None:
+            print(f"  {label}: {path}")
+    return 0

@@ -1,0 +1,18 @@
+"""The bottom of the pipeline: maths and data types every later stage uses.
+
+Nothing here imports USD, the model or the renderer. Conventions (stated once, used
+everywhere): the canonical frame is Y-up, metres, the animal facing +Z; rotations are
+axis-angle ``so3`` [..., 3] or matrices [..., 3, 3]; rigid transforms are [..., 4, 4]
+with the translation in the last column.
+
+Subpackages and modules:
+    geometry: rotations, SE(3), dual quaternions, Chamfer, triangle meshes.
+    species: the quad skeleton, Gaussian bones, skinning weights, the template cat.
+    kinematics: forward kinematics, LBS/DQS skinning and the leg IK.
+    axes: up-axis and unit conversions between a source's frame and the canonical one.
+    motion: :class:`~pets_usd.core.motion.Motion` (root poses + joint rotations at an fps).
+    errors: the project's exception types.
+    io: atomic file writing.
+"""
+
+__all__ = ["axes", "errors", "geometry", "io", "kinematics", "motion", "species"]

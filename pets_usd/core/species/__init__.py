@@ -1,0 +1,3 @@
+"""Species articulated templates (paper Sec. 3.1): skeleton, Gaussian bones, mesh, weights."""
+
+from pets_usd.core.species.quad import Skeleton, quad_skeleton  # noqa: F401

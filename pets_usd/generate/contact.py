@@ -1,0 +1,116 @@
+"""Ground-contact clean-up of generated motions: keep planted paws on the support surface.
+
+A standard motion clean-up step, applied by the generator after the model (switch it off with
+``GenerateConfig(contact_cleanup=False)`` / ``--no-contact-cleanup`` to see the raw model
+output). Only the root height changes: per frame, the root moves vertically so that the
+planted (slow) paws' soles meet the support surface under them; frames with no planted paw
+(flight) take the offset interpolated from their neighbours, so jump arcs keep their shape
+relative to take-off and landing; no paw is left below the surface beneath it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pets_usd.generate.scene_query import SceneQuery
+from pets_usd.core.kinematics.skinning import joint_world_positions
+from pets_usd.core.species.quad import Skeleton
+
+STANCE_SPEED_MPS = 0.15  # a paw moving slower than this horizontally (m/s) is planted
+
+
+def horizontal_speeds(points: np.ndarray, fps: float) -> np.ndarray:
+    """Horizontal (x, z) speed [T, P] of points [T, P, 3] in m/s; frame 0 takes frame 1's."""
+    speed = np.zeros(points.shape[:2])
+    if len(points) > 1:
+        speed[1:] = np.linalg.norm(np.diff(points[..., [0, 2]], axis=0), axis=-1) * fps
+        speed[0] = speed[1]
+    return speed
+
+
+def _smooth(x: np.ndarray, sigma: float) -> np.ndarray:
+    if sigma <= 0 or len(x) < 3:
+        return x
+    r = int(3 * sigma)
+    k = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma) ** 2)
+    k /= k.sum()
+    padded = np.pad(x, r, mode="edge")
+    return np.convolve(padded, k, mode="valid")
+
+
+def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton: Skeleton, query: SceneQuery,
+                        sigma: float = 1.5, search: float = 0.3) -> np.ndarray:
+    """Root poses [T, 4, 4] with heights corrected so planted paws rest on the surface below them.
+
+    Args:
+        root: [T, 4, 4] world root poses (canonical frame).
+        so3: [T, J, 3] articulation.
+        fps: frame rate (sets what counts as a planted paw).
+        skeleton: the pet's skeleton (paw joints and their rest heights above the sole).
+        query: the scene's support-surface queries.
+        sigma: temporal smoothing of the correction, in frames.
+        search: how far above a paw (metres) a support surface is still looked for.
+    """
+    paws_idx = list(skeleton.paw_joints)
+    joints = joint_world_positions(skeleton, so3, root)  # [T, J, 3]
+    paws = joints[:, paws_idx]  # [T, P, 3]
+    t, p = paws.shape[:2]
+    sole = paws[..., 1] - skeleton.rest_positions[paws_idx, 1]
+    flat = paws.reshape(-1, 3)
+    support = query.support_height(flat[:, [0, 2]], flat[:, 1] + search).reshape(t, p)
+    speed = horizontal_speeds(paws, fps)
+    gap = support - sole  # > 0: the sole is below the surface
+    planted = (speed < STANCE_SPEED_MPS) & np.isfinite(gap)
+    offset = np.full(t, np.nan)
+    for i in range(t):
+        if planted[i].any():
+            offset[i] = np.median(gap[i, planted[i]])
+    known = np.flatnonzero(np.isfinite(offset))
+    if len(known) == 0:
+        return root.copy()
+    offset = np.interp(np.arange(t), known, offset[known])
+    offset = _smooth(offset, sigma)
+    # never leave a paw inside the surface beneath it
+    floor_gap = np.where(np.isfinite(gap), gap, -np.inf).max(1)
+    offset = np.maximum(offset, np.where(np.isfinite(floor_gap), floor_gap, offset))
+    out = root.copy()
+    out[:, 1, 3] += offset
+    return out
+
+
+def plant_paws(root: np.ndarray, so3: np.ndarray, fps: float, skeleton: Skeleton, query: SceneQuery,
+               blend_frames: int = 3, search: float = 0.3) -> np.ndarray:
+    """Articulation [T, J, 3] whose planted paws rest flat on the support surface below them.
+
+    Each leg is re-solved by the synth corpus's analytic two-bone IK
+    (:func:`pets_usd.core.kinematics.legs.solve_legs`, the one leg IK of the project): a paw's target is
+    where it already is, moved vertically onto the surface by a weight that rises to 1 over
+    ``blend_frames`` frames around the planted phases, so swing phases keep their height.
+    """
+    from pets_usd.core.kinematics.legs import leg_chains, solve_legs
+
+    legs = leg_chains(skeleton)
+    joints = joint_world_positions(skeleton, so3, root)
+    paw_idx = [leg.paw for leg in legs]
+    paws = joints[:, paw_idx]  # [T, 4, 3]
+    t = len(paws)
+    ground = joints[:, [leg.end for leg in legs]].copy()  # under each end joint, at sole level
+    ground[..., 1] = paws[..., 1] - skeleton.rest_positions[paw_idx, 1]
+    flat = paws.reshape(-1, 3)
+    support = query.support_height(flat[:, [0, 2]], flat[:, 1] + search).reshape(t, len(legs))
+    speed = horizontal_speeds(paws, fps)
+    planted = ((speed < STANCE_SPEED_MPS) & np.isfinite(support)).astype(np.float64)
+    k = np.ones(2 * blend_frames + 1) / (2 * blend_frames + 1)
+    weight = np.stack([np.clip(np.convolve(np.pad(planted[:, i], blend_frames, mode="edge"), k, mode="valid") * 1.5, 0, 1)
+                       for i in range(len(legs))], 1)
+    weight = np.where(planted > 0, 1.0, weight)
+    target = ground.copy()
+    target[..., 1] += np.where(np.isfinite(support), weight * (support - ground[..., 1]), 0.0)
+    yaw_only = np.zeros((t, 3, 3))
+    fwd = root[:, :3, 2].copy()
+    fwd[:, 1] = 0
+    fwd /= np.maximum(np.linalg.norm(fwd, axis=1, keepdims=True), 1e-9)
+    yaw_only[:, :, 2] = fwd
+    yaw_only[:, :, 1] = [0, 1, 0]
+    yaw_only[:, :, 0] = np.cross(yaw_only[:, :, 1], fwd)
+    return solve_legs(skeleton, legs, root, so3, target, np.repeat(yaw_only[:, None], len(legs), 1))

@@ -1,0 +1,304 @@
+"""Generate pet motions on any USD stage and author them as animation layers.
+
+The Python API a studio tool embeds (the ``pets-usd generate`` command is a thin
+layer over :func:`generate`):
+
+    >>> from pets_usd.generate.sampling import GenerateConfig, generate   # doctest: +SKIP
+    >>> result = generate("room.usda", "cat.usda", "shot.usda",
+    ...                   GenerateConfig(samples=3, seconds=6, seed=1), auto_start=True)
+    >>> sorted(result.animations)                                # doctest: +SKIP
+    ['sample_0', 'sample_1', 'sample_2']
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pets_usd.core.errors import InputError, PetsError
+from pets_usd.core.io import check_writable
+from pets_usd.core.motion import Motion, resample
+from pets_usd.usd.stage import StageFrame
+
+
+@dataclass(frozen=True)
+class GenerateConfig:
+    """What to generate.
+
+    Attributes:
+        samples: number of motions (variants of the shot's ``motion`` variantSet).
+        seconds: length of each motion; clips of the model's T steps are chained to reach it.
+        seed: random seed; the same seed, inputs and checkpoint give byte-identical layers.
+        checkpoint: checkpoint folder or ``.safetensors`` file; None = the shipped default.
+        time: time code at which the scene's transforms are read (None = earliest).
+        use_cache: reuse the cached scene geometry of an unchanged stage.
+        contact_cleanup: after each clip, move the root vertically so planted paws rest on the
+            support surface (see :mod:`pets_usd.generate.contact`); False = the raw model output.
+    """
+
+    samples: int = 3
+    seconds: float = 6.0
+    seed: int = 0
+    checkpoint: str | None = None
+    time: float | None = None
+    use_cache: bool = True
+    contact_cleanup: bool = True
+
+
+@dataclass
+class GenerateResult:
+    """What :func:`generate` wrote and measured."""
+
+    shot: Path
+    animations: dict[str, Path]
+    motions: dict[str, Motion]
+    start: np.ndarray  # canonical start pose [4, 4]
+    timings: dict[str, float] = field(default_factory=dict)
+    scene_from_cache: bool = False
+
+
+def model_id(model) -> str:
+    """A short identifier of a checkpoint: the digest of its weights file."""
+    info = getattr(model, "checkpoint_info", {}) or {}
+    path = getattr(model, "checkpoint_path", None)
+    if path and os.path.exists(path):
+        return "sha256:" + hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    return str(info.get("id", "untrained"))
+
+
+def load_generator_model(checkpoint: str | None):
+    """The motion model: ``checkpoint`` or the shipped default."""
+    from pets_usd.model.checkpoint import DEFAULT_CHECKPOINT, checkpoint_paths, load_model
+
+    path = Path(checkpoint) if checkpoint else DEFAULT_CHECKPOINT
+    if not checkpoint_paths(path)[0].exists():
+        raise InputError(path, "checkpoint not found")
+    model = load_model(path)
+    model.checkpoint_path = str(checkpoint_paths(path)[0])
+    return model
+
+
+def parse_start(text: str) -> tuple[np.ndarray, float]:
+    """``"X,Y,Z[,YAW]"`` (stage units, yaw in degrees about the up axis) -> (position [3], yaw radians)."""
+    try:
+        parts = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise PetsError(f"--start {text!r}: expected X,Y,Z[,YAW] numbers") from None
+    if len(parts) not in (3, 4) or not np.isfinite(parts).all():
+        raise PetsError(f"--start {text!r}: expected X,Y,Z[,YAW] numbers")
+    return np.array(parts[:3]), np.radians(parts[3]) if len(parts) == 4 else 0.0
+
+
+def start_pose_from_stage(position: np.ndarray, yaw: float, frame: StageFrame) -> np.ndarray:
+    """Canonical start pose [4, 4] from a stage-space position and a heading about the stage's up axis."""
+    from pets_usd.core.geometry.rotations import yaw_matrix
+
+    p = (frame.stage_to_canonical() @ np.append(position, 1.0))[:3]
+    pose = np.eye(4)
+    pose[:3, :3] = yaw_matrix(np.asarray(yaw))
+    pose[:3, 3] = p
+    return pose
+
+
+def _format_stage_point(p_canonical: np.ndarray, frame: StageFrame) -> str:
+    p = (frame.canonical_to_stage() @ np.append(p_canonical, 1.0))[:3]
+    return ",".join(f"{v:.3g}" for v in p)
+
+
+def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
+                   progress: bool = False, timings: dict | None = None, query=None) -> list[Motion]:
+    """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
+
+    ``timings`` (if given) accumulates seconds spent in ``"sampling"`` (scene conditions) and ``"model"``.
+    ``query`` (a :class:`pets_usd.generate.scene_query.SceneQuery`) turns on the ground-contact clean-up of
+    each clip before the next one starts from its last frame.
+    """
+    from pets_usd.generate.contact import ground_root_heights, plant_paws
+
+    timings = {} if timings is None else timings
+    timings.setdefault("sampling", 0.0)
+    timings.setdefault("model", 0.0)
+    import torch
+
+    from pets_usd.data.conditions import ConditionConfig, build_conditions
+
+    cfg = model.cfg
+    steps = cfg.num_steps
+    clips = max(1, int(np.ceil((num_frames - 1) / steps)))
+    cond_cfg = ConditionConfig(n_bg=cfg.num_bg_points, n_limb=cfg.num_limb_points)
+    motions = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=samples * clips, desc="generating", unit="clip")
+    for s in range(samples):
+        rng = np.random.default_rng([seed, s])
+        gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
+        pose, a0 = standing_start(template.skeleton, start)
+        a0 = a0.astype(np.float32)
+        roots, arts = [pose[None]], [a0[None].astype(np.float64)]
+        for _ in range(clips):
+            t0 = time.perf_counter()
+            cond = build_conditions(scene, pose, template, cond_cfg, rng)
+            t1 = time.perf_counter()
+            inputs = {k: torch.from_numpy(np.asarray(cond[k], dtype=np.float32)) for k in ("p_bg", "p_limb", "d_fg", "g0")}
+            inputs["a0"] = torch.from_numpy(a0)
+            g, a = model.sample(inputs, 1, gen)
+            timings["sampling"] += t1 - t0
+            timings["model"] += time.perf_counter() - t1
+            world = np.stack([_orthonormal(m) for m in cond["start_frame"] @ g[0].double().numpy()])
+            art = a[0].double().numpy()
+            if query is not None:
+                world = ground_root_heights(world, art, cfg.fps, template.skeleton, query)
+                art = plant_paws(world, art, cfg.fps, template.skeleton, query)
+            roots.append(world[1:])
+            arts.append(art[1:])
+            pose = _orthonormal(world[-1])
+            a0 = a[0, -1].float().numpy()
+            if bar:
+                bar.update(1)
+        root = np.concatenate(roots)[:num_frames]
+        so3 = np.concatenate(arts)[:num_frames]
+        motions.append(Motion(cfg.fps, np.stack([_orthonormal(m) for m in root]), so3))
+    if bar:
+        bar.close()
+    return motions
+
+
+def standing_start(skeleton, start_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The corpus's standing pose at ``start_pose`` (root on the support surface): root [4, 4], so3 [J, 3].
+
+    Clips in the training corpus start standing with the body lowered by the synth's standing
+    crouch and the legs bent to keep the paws flat on the surface; starting the same way keeps
+    generation inside the training distribution.
+    """
+    from pets_usd.core.kinematics.legs import STAND_CROUCH, leg_chains, rest_ground_points, solve_legs
+
+    legs = leg_chains(skeleton)
+    ground = rest_ground_points(skeleton, legs) @ start_pose[:3, :3].T + start_pose[:3, 3]
+    root = start_pose.copy()
+    root[1, 3] -= STAND_CROUCH * skeleton.body_scale
+    paw_rot = np.repeat(start_pose[None, None, :3, :3], len(legs), 1)
+    so3 = solve_legs(skeleton, legs, root[None], np.zeros((1, skeleton.num_joints, 3)), ground[None], paw_rot)
+    return root, so3[0]
+
+
+def _orthonormal(m: np.ndarray) -> np.ndarray:
+    u, _, vt = np.linalg.svd(m[:3, :3])
+    out = np.array(m, dtype=np.float64)
+    out[:3, :3] = u @ vt
+    out[3] = [0, 0, 0, 1]
+    return out
+
+
+def generate(
+    scene: str | os.PathLike,
+    pet: str | os.PathLike,
+    output: str | os.PathLike,
+    config: GenerateConfig = GenerateConfig(),
+    start: str | tuple | None = None,
+    auto_start: bool = False,
+    force: bool = False,
+    progress: bool = False,
+    model=None,
+) -> GenerateResult:
+    """Generate ``config.samples`` motions of ``pet`` on ``scene`` and write a shot with their layers.
+
+    Args:
+        scene: any USD stage (.usda/.usdc/.usdz) whose geometry the pet moves in.
+        pet: the pet asset (a SkelRoot with the quad skeleton, e.g. from ``pets-usd template``).
+        output: the shot layer; the animation layers are written beside it as
+            ``anim_<shot>_sample_<i>.usda``.
+        start: ``"X,Y,Z[,YAW]"`` in stage units / degrees, or a tuple of those numbers.
+        auto_start: pick a supported start spot (seeded) instead of ``start``.
+        force: overwrite existing outputs.
+        model: an already loaded model (default: load ``config.checkpoint``).
+
+    Raises:
+        InputError / PetsError: bad scene, pet, start or checkpoint; nothing is written then.
+    """
+    from pets_usd.generate.scene_query import SceneQuery
+    from pets_usd.usd.animation import write_animation
+    from pets_usd.usd.asset import open_stage, read_cat_asset
+    from pets_usd.usd.scene_cache import cached_scene_geometry
+    from pets_usd.usd.schema import Provenance
+    from pets_usd.usd.shot import write_shot
+    from pets_usd.usd.stage import relative_asset_path
+
+    if config.samples < 1 or not config.seconds > 0:
+        raise PetsError("need at least one sample and a positive length")
+    if start is None and not auto_start:
+        raise PetsError("give a start (X,Y,Z[,YAW]) or ask for an automatic start")
+    output = Path(output)
+    stem = output.stem
+    anim_paths = {f"sample_{i}": output.with_name(f"anim_{stem}_sample_{i}.usda") for i in range(config.samples)}
+    for p in [output, *anim_paths.values()]:
+        check_writable(p, force)
+
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    template = read_cat_asset(pet)
+    if not template.skeleton.is_quad:
+        raise InputError(pet, f"pet asset has a {template.skeleton.num_joints}-joint skeleton, not the 25-joint quad skeleton")
+    stage = open_stage(scene)
+    frame = StageFrame.from_stage(stage)
+    scene_mesh, from_cache = cached_scene_geometry(stage, config.time, use_cache=config.use_cache)
+    timings["stage_read"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    query = SceneQuery(scene_mesh, template.skeleton.body_length, float(template.points[:, 1].max()))
+    rng = np.random.default_rng([config.seed, 7919])
+    if auto_start:
+        cands = query.candidate_starts(1, rng)
+        if len(cands) == 0:
+            raise InputError(scene, "no supported start spot found for the pet (no flat surface with room)")
+        start_pose = np.eye(4)
+        start_pose[:3, :3] = _yaw(cands[0, 3])
+        start_pose[:3, 3] = cands[0, :3]
+    else:
+        pos, yaw = parse_start(start) if isinstance(start, str) else (np.asarray(start[:3], float), np.radians(start[3]) if len(start) > 3 else 0.0)
+        start_pose = start_pose_from_stage(pos, yaw, frame)
+        check = query.check_start(start_pose[:3, 3], float(np.arctan2(start_pose[0, 2], start_pose[2, 2])))
+        if not check.ok:
+            near = query.nearest_valid(start_pose[:3, 3], 0.0, rng)
+            hint = f"; nearest valid spot: {_format_stage_point(near[:3], frame)}" if near is not None else ""
+            raise InputError(scene, f"start {','.join(f'{v:g}' for v in pos)} is {check.problem}{hint}")
+        start_pose[1, 3] = check.support_height
+    timings["start_check"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    model = model or load_generator_model(config.checkpoint)
+    timings["model_load"] = time.perf_counter() - t0
+    fps_scene = stage.GetTimeCodesPerSecond() if stage.HasAuthoredMetadata("timeCodesPerSecond") else model.cfg.fps
+    num_frames = int(round(config.seconds * model.cfg.fps)) + 1
+    motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
+                             progress, timings, query if config.contact_cleanup else None)
+    motions = [resample(m, fps_scene) for m in motions]
+
+    t0 = time.perf_counter()
+    written: list[Path] = []
+    mid = model_id(model)
+    try:
+        for (name, path), motion in zip(anim_paths.items(), motions):
+            prov = Provenance(model_id=mid, seed=config.seed, source=relative_asset_path(scene, path), start_pose=start_pose)
+            written.append(write_animation(motion, path, template.skeleton, frame=frame, provenance=prov, force=force))
+        end = float(motions[0].num_frames - 1)
+        written.append(write_shot(output, scene, pet, anim_paths, frame, fps_scene, 0.0, end, force=force))
+    except BaseException:
+        for p in written:
+            p.unlink(missing_ok=True)
+        raise
+    timings["authoring"] = time.perf_counter() - t0
+    return GenerateResult(output, anim_paths, dict(zip(anim_paths, motions)), start_pose, timings, from_cache)
+
+
+def _yaw(angle: float) -> np.ndarray:
+    from pets_usd.core.geometry.rotations import yaw_matrix
+
+    return yaw_matrix(np.asarray(angle))

@@ -1,0 +1,138 @@
+"""Support surfaces and clearance in a scene: where a pet can stand.
+
+Ray queries run on trimesh (Embree when ``embreex`` is installed, else its
+rtree-backed intersector).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pets_usd.core.species.quad import CAT_BODY_LENGTH
+from pets_usd.usd.scene import SceneMesh
+
+UP = np.array([0.0, 1.0, 0.0])
+
+
+@dataclass(frozen=True)
+class StartCheck:
+    """Whether a start spot is usable, and why not."""
+
+    ok: bool
+    support_height: float | None
+    problem: str = ""
+
+
+class SceneQuery:
+    """Ray and surface queries over a :class:`SceneMesh` (canonical frame).
+
+    Args:
+        scene: the scene triangles.
+        body_length: the pet's nose-to-tail-base length (metres); sets clearance volumes.
+        height: the pet's standing height (metres).
+    """
+
+    def __init__(self, scene: SceneMesh, body_length: float = CAT_BODY_LENGTH, height: float = 0.33):
+        import trimesh
+
+        self.scene = scene
+        self.mesh = trimesh.Trimesh(scene.points, scene.faces, process=False)
+        self.body_length = body_length
+        self.height = height
+        normals = self.mesh.face_normals
+        self._support = np.flatnonzero(normals @ UP > 0.8)
+
+    def _first_hits(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """Distance [N] to the first hit along each ray (inf where none)."""
+        locs, ray_idx, _ = self.mesh.ray.intersects_location(origins, directions, multiple_hits=True)
+        dist = np.full(len(origins), np.inf)
+        if len(ray_idx):
+            d = np.einsum("ij,ij->i", locs - origins[ray_idx], directions[ray_idx])
+            keep = d > 1e-6
+            np.minimum.at(dist, ray_idx[keep], d[keep])
+        return dist
+
+    def _inside(self, p: np.ndarray) -> bool:
+        """True when an upward ray from ``p`` first meets a face from behind (p is inside a closed object)."""
+        locs, ray_idx, tri_idx = self.mesh.ray.intersects_location(p[None] + UP * 1e-4, UP[None], multiple_hits=True)
+        if not len(tri_idx):
+            return False
+        first = np.argmin(locs[:, 1])
+        return bool(self.mesh.face_normals[tri_idx[first]] @ UP > 0.2)
+
+    def support_height(self, xz: np.ndarray, below: np.ndarray) -> np.ndarray:
+        """Height [N] of the highest surface under each (x, z) [N, 2] at or below ``below`` [N] (nan: none)."""
+        origins = np.stack([xz[:, 0], below, xz[:, 1]], 1)
+        dist = self._first_hits(origins, np.tile(-UP, (len(xz), 1)))
+        return np.where(np.isfinite(dist), below - dist, np.nan)
+
+    def check_start(self, position: np.ndarray, yaw: float, tolerance: float = 0.05) -> StartCheck:
+        """Is ``position`` [3] (canonical) on a support surface with room for the pet facing ``yaw``?"""
+        p = np.asarray(position, dtype=np.float64)
+        if self._inside(p):
+            return StartCheck(False, None, "inside an obstacle")
+        h = self.support_height(p[None, [0, 2]], np.array([p[1] + tolerance]))[0]
+        if not np.isfinite(h) or abs(p[1] - h) > tolerance:
+            return StartCheck(False, None, "in mid-air (no support surface within %.0f cm below)" % (tolerance * 100))
+        fwd = np.array([np.sin(yaw), 0.0, np.cos(yaw)])
+        side = np.cross(UP, fwd)
+        half = 0.5 * self.body_length
+        along = np.linspace(-half, half, 5)
+        pts = np.array([[p[0], h, p[2]]]) + along[:, None] * fwd
+        # Room above: vertical rays from just above the surface must clear the pet's height.
+        up_hits = self._first_hits(pts + UP * 0.02, np.tile(UP, (len(pts), 1)))
+        if (up_hits < self.height - 0.02).any():
+            return StartCheck(False, h, "inside or under an obstacle (less than %.0f cm of headroom)" % (self.height * 100))
+        # Room along the body: horizontal rays at mid-height along and across the heading.
+        mid = np.array([p[0], h + 0.5 * self.height, p[2]])
+        dirs = np.stack([fwd, -fwd, side, -side])
+        reach = np.array([half, half, 0.08, 0.08])
+        hits = self._first_hits(np.tile(mid, (4, 1)), dirs)
+        if (hits < reach).any():
+            return StartCheck(False, h, "too close to an obstacle for the pet's body")
+        # Support under the paws: the whole footprint must stand on the same surface.
+        foot = np.array([p[0], h, p[2]]) + np.array([[0.6 * half], [-0.6 * half]]) * fwd
+        under = self.support_height(foot[:, [0, 2]], foot[:, 1] + tolerance)
+        if not np.isfinite(under).all() or (np.abs(under - h) > 0.03).any():
+            return StartCheck(False, h, "the pet's footprint does not fit on the surface")
+        return StartCheck(True, float(h))
+
+    def free_distance(self, position: np.ndarray, yaw: float, max_distance: float = 3.0) -> float:
+        """How far (metres, at most ``max_distance``) the pet can go straight ahead at mid-body height."""
+        fwd = np.array([np.sin(yaw), 0.0, np.cos(yaw)])
+        side = np.cross(UP, fwd)
+        mid = np.asarray(position, dtype=np.float64) + UP * (0.5 * self.height)
+        origins = np.stack([mid, mid + 0.06 * side, mid - 0.06 * side, mid - UP * 0.3 * self.height])
+        hits = self._first_hits(origins, np.tile(fwd, (len(origins), 1)))
+        return float(min(hits.min(), max_distance))
+
+    def candidate_starts(self, count: int, rng: np.random.Generator, tries: int = 4000) -> np.ndarray:
+        """Up to ``count`` valid start spots [N, 4] (x, y, z, yaw), area-weighted over support surfaces."""
+        tris = self.mesh.triangles[self._support]
+        if len(tris) == 0:
+            return np.zeros((0, 4))
+        area = self.mesh.area_faces[self._support]
+        pick = rng.choice(len(tris), size=tries, p=area / area.sum())
+        u, v = rng.random(tries), rng.random(tries)
+        flip = u + v > 1
+        u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+        t = tris[pick]
+        pts = t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+        yaws = rng.uniform(-np.pi, np.pi, tries)
+        out = []
+        for p, yaw in zip(pts, yaws):
+            check = self.check_start(p, yaw)
+            if check.ok:
+                out.append([p[0], check.support_height, p[2], yaw])
+                if len(out) >= count:
+                    break
+        return np.array(out).reshape(-1, 4)
+
+    def nearest_valid(self, position: np.ndarray, yaw: float, rng: np.random.Generator) -> np.ndarray | None:
+        """The valid start spot [4] nearest to ``position`` (searched over sampled candidates)."""
+        cands = self.candidate_starts(64, rng)
+        if len(cands) == 0:
+            return None
+        return cands[np.argmin(np.linalg.norm(cands[:, :3] - position, axis=1))]

@@ -1,0 +1,175 @@
+"""The generator's plumbing on real stages, with a small untrained model (the shipped
+checkpoint's quality is tested in tests/generate/test_quality.py)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from pxr import Gf, Usd, UsdGeom, UsdSkel
+
+from pets_usd.generate.sampling import GenerateConfig, generate
+from pets_usd.model.checkpoint import save_model
+from pets_usd.model.config import ModelConfig
+from pets_usd.model.motion_model import MotionModel
+from pets_usd.core.species.template import default_cat
+from pets_usd.usd.asset import write_cat_asset
+from pets_usd.usd.validate import validate_layer
+from tests.foundation_helpers import usd_skinned_world_points
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("gen")
+    write_cat_asset(default_cat(), d / "cat.usda")
+    torch.manual_seed(0)
+    model = MotionModel(ModelConfig(num_steps=16, pointnet_widths=(16, 32), code_dim=32, channels=32, hidden=64, time_dim=16))
+    save_model(model, d / "ckpt")
+    return d
+
+
+def make_room(path, up="Y", mpu=1.0):
+    s = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(s, up)
+    UsdGeom.SetStageMetersPerUnit(s, mpu)
+    s.SetDefaultPrim(UsdGeom.Xform.Define(s, "/Room").GetPrim())
+    k = 1 / mpu
+
+    def box(name, centre, size):
+        c = UsdGeom.Cube.Define(s, f"/Room/{name}")
+        c.CreateSizeAttr(1.0)
+        if up == "Z":
+            centre, size = (centre[0], -centre[2], centre[1]), (size[0], size[2], size[1])
+        c.AddTranslateOp().Set(Gf.Vec3d(*[v * k for v in centre]))
+        c.AddScaleOp().Set(Gf.Vec3f(*[v * k for v in size]))
+
+    box("Floor", (0, -0.05, 0), (5, 0.1, 5))
+    box("Table", (1.2, 0.35, 0), (0.8, 0.7, 0.8))
+    s.Save()
+    return path
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "pets_usd.cli", *map(str, args)], capture_output=True, text=True, timeout=300)
+
+
+def test_generate_on_y_up_metre_room_validates_and_skins_every_frame(workdir, tmp_path):
+    room = make_room(tmp_path / "room.usda")
+    cfg = GenerateConfig(samples=2, seconds=1.5, seed=3, checkpoint=str(workdir / "ckpt"), use_cache=False)
+    result = generate(room, workdir / "cat.usda", tmp_path / "shot.usda", cfg, start="0,0,0,90")
+    assert sorted(result.animations) == ["sample_0", "sample_1"]
+    for path in [result.shot, *result.animations.values()]:
+        assert validate_layer(path) == [], path
+    stage = Usd.Stage.Open(str(result.shot))
+    assert stage.GetStartTimeCode() == 0 and stage.GetEndTimeCode() == 45
+    vset = stage.GetPrimAtPath("/Shot/Cat").GetVariantSets().GetVariantSet("motion")
+    assert vset.GetVariantNames() == ["sample_0", "sample_1"]
+    for name in ("sample_0", "sample_1"):
+        vset.SetVariantSelection(name)
+        for t in range(46):
+            pts = usd_skinned_world_points(stage, "/Shot/Cat", t)
+            assert np.isfinite(pts).all()
+    prov = stage.GetPrimAtPath("/Shot/Cat/Motion")
+    assert prov.GetAttribute("pets:provenance:seed").Get() == 3
+    assert prov.GetAttribute("pets:provenance:modelId").Get().startswith("sha256:")
+
+
+def test_same_seed_same_bytes(workdir, tmp_path):
+    room = make_room(tmp_path / "room.usda")
+    cfg = GenerateConfig(samples=1, seconds=1.0, seed=5, checkpoint=str(workdir / "ckpt"))
+    a = generate(room, workdir / "cat.usda", tmp_path / "a" / "shot.usda", cfg, start="0,0,0")
+    b = generate(room, workdir / "cat.usda", tmp_path / "b" / "shot.usda", cfg, start="0,0,0")
+    assert a.animations["sample_0"].read_bytes() == b.animations["sample_0"].read_bytes()
+    c = generate(room, workdir / "cat.usda", tmp_path / "c" / "shot.usda", GenerateConfig(
+        samples=1, seconds=1.0, seed=6, checkpoint=str(workdir / "ckpt")), start="0,0,0")
+    assert c.animations["sample_0"].read_bytes() != a.animations["sample_0"].read_bytes()
+
+
+def test_z_up_centimetre_stage_cat_is_45cm_and_on_the_floor(workdir, tmp_path):
+    room = make_room(tmp_path / "room_zcm.usda", up="Z", mpu=0.01)
+    cfg = GenerateConfig(samples=1, seconds=1.0, seed=1, checkpoint=str(workdir / "ckpt"))
+    result = generate(room, workdir / "cat.usda", tmp_path / "shot.usda", cfg, start="-50,20,0,45")
+    stage = Usd.Stage.Open(str(result.shot))
+    assert UsdGeom.GetStageUpAxis(stage) == "Z" and UsdGeom.GetStageMetersPerUnit(stage) == 0.01
+    pts = usd_skinned_world_points(stage, "/Shot/Cat", 0)
+    # frame 0 is the rest pose at the start: paws on the floor (z = 0), head up, 45 cm nose to tail base
+    assert abs(pts[:, 2].min()) < 0.5 and 30 < pts[:, 2].max() < 45
+    skel = default_cat().skeleton
+    cache = UsdSkel.Cache()
+    root = UsdSkel.Root(stage.GetPrimAtPath("/Shot/Cat"))
+    cache.Populate(root, Usd.TraverseInstanceProxies())
+    q = cache.GetSkelQuery(UsdSkel.Skeleton(stage.GetPrimAtPath("/Shot/Cat/Skel")))
+    world = np.array(UsdGeom.Xformable(root.GetPrim()).ComputeLocalToWorldTransform(0)).T
+    joints = np.array([np.array(m).T[:3, 3] for m in q.ComputeJointSkelTransforms(0)]) @ world[:3, :3].T + world[:3, 3]
+    head_to_tail = np.linalg.norm(joints[3] - joints[12])
+    canonical = np.linalg.norm(skel.rest_positions[3] - skel.rest_positions[12])
+    assert head_to_tail == pytest.approx(100 * canonical, rel=1e-4)
+    assert 40 < 100 * skel.body_length < 50
+
+
+@pytest.mark.parametrize("case", ["no_geometry", "inside", "mid_air", "not_quad", "bad_checkpoint", "garbage_scene"])
+def test_bad_input_one_line_exit_2_nothing_written(workdir, tmp_path, case):
+    room = make_room(tmp_path / "room.usda")
+    pet = workdir / "cat.usda"
+    ckpt = workdir / "ckpt"
+    start = "0,0,0"
+    if case == "no_geometry":
+        s = Usd.Stage.CreateNew(str(tmp_path / "empty.usda"))
+        s.SetDefaultPrim(UsdGeom.Xform.Define(s, "/E").GetPrim())
+        s.Save()
+        room = tmp_path / "empty.usda"
+    elif case == "inside":
+        start = "1.2,0.3,0"
+    elif case == "mid_air":
+        start = "0,1.0,0"
+    elif case == "not_quad":
+        figure = tmp_path / "figure.usda"
+        s = Usd.Stage.CreateNew(str(figure))
+        r = UsdSkel.Root.Define(s, "/Fig")
+        s.SetDefaultPrim(r.GetPrim())
+        sk = UsdSkel.Skeleton.Define(s, "/Fig/Skel")
+        sk.CreateJointsAttr(["a", "a/b"])
+        sk.CreateBindTransformsAttr([Gf.Matrix4d(1), Gf.Matrix4d(1)])
+        sk.CreateRestTransformsAttr([Gf.Matrix4d(1), Gf.Matrix4d(1)])
+        m = UsdGeom.Mesh.Define(s, "/Fig/Mesh")
+        m.CreatePointsAttr([(0, 0, 0), (1, 0, 0), (0, 1, 0)])
+        m.CreateFaceVertexCountsAttr([3])
+        m.CreateFaceVertexIndicesAttr([0, 1, 2])
+        b = UsdSkel.BindingAPI.Apply(m.GetPrim())
+        b.CreateSkeletonRel().SetTargets([sk.GetPath()])
+        b.CreateJointIndicesPrimvar(False, 1).Set([0, 0, 1])
+        b.CreateJointWeightsPrimvar(False, 1).Set([1.0, 1.0, 1.0])
+        s.Save()
+        pet = figure
+    elif case == "bad_checkpoint":
+        (tmp_path / "bad.safetensors").write_bytes(b"\x80\x04not a checkpoint")
+        (tmp_path / "bad.json").write_text("{}")
+        ckpt = tmp_path / "bad"
+    elif case == "garbage_scene":
+        room = tmp_path / "garbage.usdc"
+        room.write_bytes(b"PXR-USDC garbage" * 10)
+    out = tmp_path / "out" / "shot.usda"
+    r = cli("generate", "--scene", room, "--pet", pet, "--start", start, "--checkpoint", ckpt, "-o", out, "--quiet")
+    assert r.returncode == 2, r.stderr
+    lines = [line for line in r.stderr.splitlines() if not line.startswith("pets-usd: warning")]
+    assert len(lines) == 1 and lines[0].startswith("pets-usd generate: error: "), r.stderr
+    assert "Traceback" not in r.stderr
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_mid_air_error_names_nearest_valid_spot(workdir, tmp_path):
+    room = make_room(tmp_path / "room.usda")
+    r = cli("generate", "--scene", room, "--pet", workdir / "cat.usda", "--start", "0,1.0,0",
+            "--checkpoint", workdir / "ckpt", "-o", tmp_path / "shot.usda", "--quiet")
+    assert "mid-air" in r.stderr and "nearest valid spot" in r.stderr
+
+
+def test_auto_start_picks_a_supported_spot(workdir, tmp_path):
+    room = make_room(tmp_path / "room.usda")
+    cfg = GenerateConfig(samples=1, seconds=0.5, seed=2, checkpoint=str(workdir / "ckpt"))
+    result = generate(room, workdir / "cat.usda", tmp_path / "shot.usda", cfg, auto_start=True)
+    y = result.start[1, 3]
+    assert abs(y) < 1e-6 or abs(y - 0.7) < 1e-6  # the floor or the table top
