@@ -55,11 +55,72 @@ def test_exr_metadata_round_trip(tmp_path, tiny):
     assert meta["pets_usd:fovX"] > 1
 
 
-def test_moving_cube_changes_the_image(tmp_path, tiny):
+def mask_bbox(mask: np.ndarray) -> np.ndarray:
+    """Pixel bounding box of a mask, (x0, x1, y0, y1) in pixel-edge coordinates (pixel i spans [i, i+1])."""
+    ys, xs = np.nonzero(mask)
+    assert len(xs), "nothing found in the image"
+    return np.array([xs.min(), xs.max() + 1, ys.min(), ys.max() + 1], dtype=float)
+
+
+def points_bbox(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return np.array([u.min(), u.max(), v.min(), v.max()])
+
+
+def project_usd_camera(stage, camera: str, time: float, points: np.ndarray, width: int, height: int):
+    """Pixel coordinates of world ``points`` through the USD camera's own GfFrustum (independent of the renderer)."""
+    from pxr import Gf, Usd, UsdGeom
+
+    frustum = UsdGeom.Camera(stage.GetPrimAtPath(camera)).GetCamera(Usd.TimeCode(time)).frustum
+    vp = frustum.ComputeViewMatrix() * frustum.ComputeProjectionMatrix()
+    ndc = np.array([vp.Transform(Gf.Vec3d(*map(float, p))) for p in points])
+    return (ndc[:, 0] + 1) / 2 * width, (1 - ndc[:, 1]) / 2 * height
+
+
+def project_exr_camera(meta: dict, points: np.ndarray, width: int, height: int):
+    """Pixel coordinates of world ``points`` through the camera an EXR records (worldToCamera, row vectors,
+    looking down -Z; fovX horizontal, degrees)."""
+    w2c = np.array(meta["worldToCamera"], dtype=float).reshape(4, 4)
+    pc = np.c_[points, np.ones(len(points))] @ w2c
+    assert (pc[:, 2] < 0).all(), "points behind the camera"
+    f = (width / 2) / np.tan(np.radians(meta["pets_usd:fovX"]) / 2)
+    return width / 2 + f * pc[:, 0] / -pc[:, 2], height / 2 - f * pc[:, 1] / -pc[:, 2]
+
+
+# Where an object's silhouette may sit from its projected outline: each bbox edge is quantised to a
+# whole pixel (up to 0.5 px) and an anti-aliased edge pixel counts once it is about half covered (up
+# to 0.5 px more), so 1.5 px leaves 0.5 px for path-tracing noise at the threshold. Every motion
+# below moves the object by 3.5 px or more per frame, so a neighbouring frame fails.
+EDGE_PX = 1.5
+# The bent strip's raised end is seen nearly edge-on: a sliver under 2 px wide whose last corner
+# pixel is less than half covered, so that one edge may fall up to 1 px further short. Its
+# silhouette moves 7 px or more in some edge from one frame to the next.
+SLIVER_EDGE_PX = EDGE_PX + 1.0
+
+
+def test_moving_cube_lands_where_the_camera_projects_it_at_each_frame(tmp_path, tiny):
+    """The box slides 0.3 m along +X per frame (frames 1..5); at every frame its red silhouette covers
+    the box's projected corners, so a wrong time code (off by one) or a mirrored motion fails."""
+    from pxr import Gf, Usd, UsdGeom
+
     path = stages.cube_on_plane_stage(tmp_path / "cube.usda")
-    res = render_stage(path, tmp_path / "out", tiny(frames=(1, 5), step=4))
-    a, b = (read_image(p) for p in res.png)
-    assert np.abs(a - b).mean() > 0.005
+    stage = Usd.Stage.Open(str(path))
+    stages.add_camera(stage, "/World/Cam", (0, 2.0, 4.0), (0, 0.5, 0))
+    stage.GetRootLayer().Save()
+    w, h = 96, 72  # the camera's 36 x 27 mm aperture: 4:3
+    res = render_stage(path, tmp_path / "out", tiny(width=w, height=h, spp=8, frames=(1, 5)))
+    assert res.camera == "/World/Cam" and res.times == [1.0, 2.0, 3.0, 4.0, 5.0]
+    box = UsdGeom.Cube(stage.GetPrimAtPath("/World/Box"))
+    centres = []
+    for t, png in zip(res.times, res.png):
+        img = read_image(png)[..., :3]
+        red = img[..., 0] - img[..., 1] > 0.15  # the box's lit faces read 0.4-0.57; the grey floor 0
+        xf = box.ComputeLocalToWorldTransform(Usd.TimeCode(t))
+        corners = np.array([xf.Transform(Gf.Vec3d(x, y, z)) for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+        expected = points_bbox(*project_usd_camera(stage, "/World/Cam", t, corners, w, h))
+        seen = mask_bbox(red)
+        assert np.abs(seen - expected).max() < EDGE_PX, (t, seen, expected)
+        centres.append(seen[:2].mean())
+    assert np.all(np.diff(centres) > 3.5)  # +X in the world is to the right in this camera, every frame
 
 
 def test_fixed_seed_renders_identical_bytes(tmp_path, tiny):
@@ -69,12 +130,27 @@ def test_fixed_seed_renders_identical_bytes(tmp_path, tiny):
     assert r1.png[0].read_bytes() == r2.png[0].read_bytes()
 
 
-def test_skinned_strip_renders_differently_per_frame(tmp_path, tiny):
+def test_skinned_strip_lands_where_usdskel_puts_it_at_each_frame(tmp_path, tiny):
+    """The strip bends 90 degrees up over frames 0..2: its blue silhouette at each frame covers UsdSkel's
+    skinned points at that frame, projected through the camera the EXR records."""
+    from pxr import Usd
+
+    from tests.foundation_helpers import usd_skinned_world_points
+
     path = stages.skinned_strip_stage(tmp_path / "strip.usda")
-    res = render_stage(path, tmp_path / "out", tiny(width=48, height=36, spp=8))
+    w, h = 96, 72
+    res = render_stage(path, tmp_path / "out", tiny(width=w, height=h, spp=8, formats=("png", "exr")))
     assert len(res.png) == 3
-    f0, f2 = read_image(res.png[0]), read_image(res.png[2])
-    assert np.abs(f0 - f2).mean() > 0.01
+    stage = Usd.Stage.Open(str(path))
+    tops = []
+    for t, png, exr in zip(res.times, res.png, res.exr):
+        img = read_image(png)[..., :3]
+        blue = img[..., 2] - img[..., 0] > 0.15  # the strip reads 0.3-0.5; its blue bounce light on the floor 0.1 at most
+        u, v = project_exr_camera(read_exr_metadata(exr), usd_skinned_world_points(stage, "/World/Strip", t), w, h)
+        seen, expected = mask_bbox(blue), points_bbox(u, v)
+        assert np.abs(seen - expected).max() < SLIVER_EDGE_PX, (t, seen, expected)
+        tops.append(seen[2])
+    assert tops[0] - tops[2] > 3.5  # the bent tip rises in the image
 
 
 def test_z_up_stage_with_default_lights(tmp_path, tiny):
@@ -128,6 +204,11 @@ def test_scalar_and_llvm_agree_on_a_textured_card(tmp_path, tiny):
     from pets_usd.render.variant import find_libllvm19
 
     if find_libllvm19() is None:
+        import os
+        import shutil
+
+        if os.environ.get("CI") and shutil.which("apt-get"):  # make install puts it there: its absence is a failure
+            pytest.fail("CI is set and apt-get exists, but libLLVM 19 is missing: llvm_ad_rgb would not be tested")
         pytest.skip("libLLVM 19 not installed: llvm_ad_rgb unavailable")
     path = stages.textured_card_stage(tmp_path / "card.usda")
     a = read_image(render_stage(path, tmp_path / "s", tiny(spp=16, variant="scalar_rgb")).png[0])

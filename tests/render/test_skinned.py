@@ -10,7 +10,7 @@ from pxr import Usd, UsdGeom, UsdSkel
 
 from pets_usd.render import render_stage
 from pets_usd.render.meshes import collect_meshes
-from pets_usd.render.outputs import read_image
+from pets_usd.render.outputs import read_exr_metadata, read_image
 from pets_usd.usd.validate import validate_layer
 from tests.render import stages
 
@@ -51,14 +51,28 @@ def cat_shot(tmp_path_factory):
     return write_cat_shot(tmp_path_factory.mktemp("cat"), num_frames=6)
 
 
-def test_cat_renders_differently_at_two_frames(cat_shot, tmp_path, tiny):
-    res = render_stage(cat_shot, tmp_path / "out", tiny(width=48, height=36, spp=8, frames=(0, 5), step=5, auto_camera=True))
+def test_cat_lands_where_usdskel_puts_it_at_each_frame(cat_shot, tmp_path, tiny):
+    """The cat walks 0.4 m along +Z over frames 0..5 (about 3.6 px a frame in this view): at frames 0
+    and 5 its silhouette covers UsdSkel's skinned points of that frame, projected through the camera
+    the EXR records, so an off-by-one time code or a mirrored walk fails."""
+    from tests.foundation_helpers import usd_skinned_world_points
+    from tests.render.test_pixels import EDGE_PX, mask_bbox, points_bbox, project_exr_camera
+
+    w, h = 96, 72
+    res = render_stage(cat_shot, tmp_path / "out", tiny(width=w, height=h, spp=8, frames=(0, 5), step=5, auto_camera=True,
+                                                        formats=("png", "exr")))
     assert res.times == [0.0, 5.0] and res.camera == "auto"
-    a, b = (read_image(p)[..., :3] for p in res.png)
-    background = np.median(a.reshape(-1, 3), axis=0)
-    assert (np.abs(a - background).max(axis=2) > 0.1).sum() > 20  # the cat is in view at frame 0
-    assert (np.abs(b - background).max(axis=2) > 0.1).sum() > 20  # and at frame 5
-    assert np.abs(a - b).mean() > 0.005
+    stage = Usd.Stage.Open(str(cat_shot))
+    boxes = []
+    for t, png, exr in zip(res.times, res.png, res.exr):
+        img = read_image(png)[..., :3]
+        background = np.median(img.reshape(-1, 3), axis=0)
+        cat = np.abs(img - background).max(axis=2) > 0.1
+        u, v = project_exr_camera(read_exr_metadata(exr), usd_skinned_world_points(stage, "/Shot/Cat", t), w, h)
+        seen, expected = mask_bbox(cat), points_bbox(u, v)
+        assert np.abs(seen - expected).max() < EDGE_PX, (t, seen, expected)
+        boxes.append(seen)
+    assert np.abs(boxes[1] - boxes[0]).max() > 3 * EDGE_PX  # it really moved in the image
 
 
 def test_cat_texture_preset_binds_and_renders(cat_shot, tmp_path, tiny):
@@ -81,17 +95,30 @@ def test_cat_texture_preset_binds_and_renders(cat_shot, tmp_path, tiny):
 
 
 @pytest.mark.parametrize("name", ["RiggedSimple.usdz", "RiggedFigure.usdz"])
-def test_real_usd_wg_assets_render(shared_data, tmp_path, tiny, name):
+def test_real_usd_wg_assets_render_where_usdskel_puts_them(shared_data, tmp_path, tiny, name):
+    from tests.foundation_helpers import usd_skinned_world_points
+    from tests.render.test_pixels import EDGE_PX, mask_bbox, points_bbox, project_exr_camera
+
+    from tests.conftest import need_shared
+
     path = shared_data / "usd-wg" / name
-    if not path.is_file():
-        pytest.skip(f"{path} not present")
+    need_shared(path, name)
     stage = Usd.Stage.Open(str(path))
-    first, last = stage.GetStartTimeCode(), stage.GetEndTimeCode()
-    res = render_stage(path, tmp_path / "out", tiny(width=48, height=36, frames=(first, last), step=last - first, auto_camera=True))
-    a, b = (read_image(p)[..., :3] for p in res.png)
-    background = np.median(a.reshape(-1, 3), axis=0)
-    assert (np.abs(a - background).max(axis=2) > 0.05).sum() > 10
-    assert np.abs(a - b).mean() > 0.002  # the animation moves the mesh
+    (root,) = [p.GetPath().pathString for p in stage.Traverse() if p.IsA(UsdSkel.Root)][:1]
+    first = stage.GetStartTimeCode()
+    mid = float(round((first + stage.GetEndTimeCode()) / 2))  # RiggedSimple bends out and back: its last frame is its first
+    w, h = 96, 72
+    res = render_stage(path, tmp_path / "out", tiny(width=w, height=h, frames=(first, mid), step=mid - first, auto_camera=True,
+                                                    formats=("png", "exr")))
+    boxes = []
+    for t, png, exr in zip(res.times, res.png, res.exr):
+        img = read_image(png)[..., :3]
+        background = np.median(img.reshape(-1, 3), axis=0)
+        seen = mask_bbox(np.abs(img - background).max(axis=2) > 0.05)
+        expected = points_bbox(*project_exr_camera(read_exr_metadata(exr), usd_skinned_world_points(stage, root, t), w, h))
+        assert np.abs(seen - expected).max() < EDGE_PX, (t, seen, expected)
+        boxes.append(seen)
+    assert np.abs(boxes[1] - boxes[0]).max() > 3 * EDGE_PX  # the animation moves the mesh in the image
 
 
 def test_shot_motion_variant_selection(cat_shot, tmp_path, tiny):
