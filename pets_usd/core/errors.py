@@ -13,6 +13,29 @@ class CLIError(PetsError):
     """A bad command-line argument, described in one line."""
 
 
+class ConfigError(PetsError, ValueError):
+    """A configuration field holds a value outside its choices or range.
+
+    Raised by the configs' ``__post_init__`` checks, so Python callers and the command line
+    get the same check. The command line maps :attr:`field` to its flag.
+
+    Args:
+        field: the config field (or library argument) at fault, e.g. ``"body_length"``.
+        value: the value given.
+        expected: what would be accepted, e.g. ``"0.05 to 5 metres"``.
+
+    Example:
+        >>> str(ConfigError("body_length", 0.01, "0.05 to 5 metres"))
+        'body_length 0.01: expected 0.05 to 5 metres'
+    """
+
+    def __init__(self, field: str, value: object, expected: str):
+        self.field = field
+        self.value = value
+        self.expected = expected
+        super().__init__(f"{field} {value}: expected {expected}")
+
+
 class InputError(PetsError):
     """An input file is missing, unreadable or malformed.
 
@@ -28,8 +51,15 @@ class InputError(PetsError):
 
 
 class OutputExistsError(PetsError):
-    """An output would overwrite a user's file without ``--force``."""
+    """An output would overwrite a user's file without ``force`` (the command line's ``--force``)."""
 
     def __init__(self, path: str | os.PathLike):
         self.path = os.fspath(path)
-        super().__init__(f"{self.path}: already exists (pass --force to overwrite)")
+        super().__init__(f"{self.path}: already exists (not overwritten without force)")
+
+
+__all__ = ["CLIError", "ConfigError", "InputError", "OutputExistsError", "PetsError"]
+
+
+class LimitError(PetsError):
+    """A request beyond a documented limit (frames per sample, samples per call), refused before any work."""

@@ -7,8 +7,10 @@ replaced without ``force``.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import os
+import sys
 from pathlib import Path
 from typing import Iterable, Mapping
 
@@ -38,6 +40,37 @@ def _oiio():
     import OpenImageIO as oiio
 
     return oiio
+
+
+def release_openimageio_references() -> list[str]:
+    """Drop the OpenImageIO objects other modules hold as globals; returns ``"module.name"`` of each.
+
+    Why: colour-science's ``colour.io.image`` imports OpenImageIO whenever it is installed and
+    keeps its ``ImageSpec`` class (and ``BASETYPE`` members) as module globals. When torch is
+    also loaded, Python's interpreter teardown clears that module only after OpenImageIO's
+    nanobind extension has been finalised, so nanobind finds the ``ImageSpec``/``TypeDesc``
+    types (and the ``TypeDesc`` defaults of their methods) still alive and prints about 20
+    "leaked instance/type/function" lines. Run at exit (registered when this module is
+    imported), before the teardown, this lets them die with OpenImageIO itself.
+    """
+    released = []
+    for name, module in list(sys.modules.items()):
+        if module is None or name.split(".")[0] == "OpenImageIO":
+            continue
+        try:
+            namespace = vars(module)
+        except TypeError:
+            continue
+        for key, value in list(namespace.items()):
+            kind = type(value)  # not isinstance(): that reads __class__, which some lazy objects warn on
+            owner = value if issubclass(kind, type) else kind
+            if str(getattr(owner, "__module__", "")).split(".")[0] == "OpenImageIO":
+                namespace.pop(key, None)
+                released.append(f"{name}.{key}")
+    return released
+
+
+atexit.register(release_openimageio_references)
 
 
 def write_exr(path: str | os.PathLike, linear: np.ndarray, metadata: Mapping[str, object], force: bool = False) -> Path:
