@@ -7,6 +7,17 @@ The *start frame* is gravity-aligned: origin at the start root position,
 rotated by the start heading (yaw about +Y) only. P_bg and the root poses G_t
 are expressed in it, which makes the model invariant to where and which way a
 clip starts.
+
+*Body units* (``ConditionConfig.body_units``): every length the model sees (P_bg, P_limb,
+D_fg, root translations, the goal, the history) is divided by the pet's
+``Skeleton.body_scale`` (body length / the template's 0.45 m), so a 0.3 m and a 0.8 m cat
+see the same template-sized world and the model's output is scaled back to the pet's size.
+:func:`to_body_units` / :func:`from_body_units` are the one place this scaling happens.
+
+The *history* is the root poses of the ``history_frames`` frames before the clip's first
+frame, in the start frame (oldest first); a clip with no past repeats its start pose (the
+corpus starts standing). The *goal* is where the clip should end (its last root position,
+start frame) and the behaviour label there; ``goal_mask`` 0 means "no goal" (wander).
 """
 
 from __future__ import annotations
@@ -34,6 +45,40 @@ class ConditionConfig:
     n_bg: int = 2048
     n_limb: int = 256
     radius: float = 3.0
+    body_units: bool = False
+    history_frames: int = 0
+
+
+def to_body_units(poses: np.ndarray, scale: float) -> np.ndarray:
+    """Root poses [..., 4, 4] with their translation divided by the body scale (a copy)."""
+    out = np.array(poses, dtype=np.float64, copy=True)
+    out[..., :3, 3] /= scale
+    return out
+
+
+def from_body_units(poses: np.ndarray, scale: float) -> np.ndarray:
+    """Inverse of :func:`to_body_units`: translations multiplied by the body scale (a copy).
+
+    Example:
+        >>> g = np.eye(4)[None].copy(); g[0, :3, 3] = [0.2, 0.0, 0.4]
+        >>> bool(np.allclose(from_body_units(to_body_units(g, 2.0), 2.0), g))
+        True
+    """
+    out = np.array(poses, dtype=np.float64, copy=True)
+    out[..., :3, 3] *= scale
+    return out
+
+
+def history_in_start_frame(past: np.ndarray, start_pose: np.ndarray, frames: int) -> np.ndarray:
+    """The last ``frames`` poses of ``past`` [P, 4, 4] (world, P may be 0) in the start frame [frames, 4, 4].
+
+    Missing frames repeat the oldest pose available (the start pose when there is no past).
+    """
+    past = np.asarray(past, dtype=np.float64).reshape(-1, 4, 4)[-frames:] if frames else np.zeros((0, 4, 4))
+    if len(past) < frames:
+        pad = past[:1] if len(past) else start_pose[None]
+        past = np.concatenate([np.repeat(pad, frames - len(past), 0), past])
+    return invert_rigid(start_frame(start_pose))[None] @ past
 
 
 def start_frame(start_pose: np.ndarray) -> np.ndarray:
@@ -118,12 +163,24 @@ def distance_to_scene(points: np.ndarray, faces: np.ndarray, query: np.ndarray) 
 
 
 def build_conditions(scene: SceneMesh, start_pose: np.ndarray, template: CatTemplate,
-                     config: ConditionConfig = ConditionConfig(), rng: np.random.Generator | None = None) -> dict:
+                     config: ConditionConfig = ConditionConfig(), rng: np.random.Generator | None = None,
+                     past: np.ndarray | None = None, goal: np.ndarray | None = None, goal_label: int = 0) -> dict:
     """Conditions of one clip (numpy float32, except ``start_frame`` float64).
+
+    Args:
+        scene: the scene (world frame, metres). start_pose: the clip's first root pose [4, 4] (world).
+        template: the pet. config: sampling sizes and the body-unit / history choices.
+        rng: the point-sampling generator.
+        past: world root poses before ``start_pose`` [P, 4, 4] (history; None = no past).
+        goal: world position [3] where the clip should end, or None (no goal).
+        goal_label: behaviour id (:data:`pets_usd.core.motion.BEHAVIOURS`) wanted at the goal.
 
     Returns:
         dict with ``p_bg`` [n_bg, 3] (start frame), ``p_limb`` [n_limb, 3] (cat frame),
-        ``d_fg`` [1], ``start_frame`` [4, 4] (world) and ``g0`` [4, 4] (start pose in the start frame).
+        ``d_fg`` [1], ``start_frame`` [4, 4] (world), ``g0`` [4, 4] (start pose in the start
+        frame), ``body_scale`` (float; 1.0 unless ``config.body_units``), ``goal`` [3] (start
+        frame), ``goal_mask`` [1], ``goal_label`` (int) and, when ``config.history_frames``,
+        ``hist`` [H, 4, 4] (start frame); lengths in body units when ``config.body_units``.
     """
     rng = rng or np.random.default_rng(0)
     frame = start_frame(start_pose)
@@ -132,10 +189,20 @@ def build_conditions(scene: SceneMesh, start_pose: np.ndarray, template: CatTemp
     inv = invert_rigid(frame)
     centre_world = transform_points(start_pose, body_centre(template)[None])
     d_fg = distance_to_scene(pts, faces, centre_world)
-    return {
-        "p_bg": transform_points(inv, world_bg).astype(np.float32),
-        "p_limb": limb_points(template, config.n_limb).astype(np.float32),
-        "d_fg": d_fg.astype(np.float32).reshape(1),
+    s = float(template.skeleton.body_scale) if config.body_units else 1.0
+    goal_local = np.zeros(3) if goal is None else transform_points(inv, np.asarray(goal, dtype=np.float64)[None])[0]
+    out = {
+        "p_bg": (transform_points(inv, world_bg) / s).astype(np.float32),
+        "p_limb": (limb_points(template, config.n_limb) / s).astype(np.float32),
+        "d_fg": (d_fg / s).astype(np.float32).reshape(1),
         "start_frame": frame,
         "g0": (inv @ start_pose).astype(np.float32),
+        "body_scale": s,
+        "goal": (goal_local / s).astype(np.float32),
+        "goal_mask": np.array([0.0 if goal is None else 1.0], dtype=np.float32),
+        "goal_label": int(goal_label),
     }
+    if config.history_frames:
+        past = np.zeros((0, 4, 4)) if past is None else past
+        out["hist"] = to_body_units(history_in_start_frame(past, start_pose, config.history_frames), s).astype(np.float32)
+    return out

@@ -16,6 +16,13 @@ One sample (``__getitem__``) is a window of T + 1 frames, as torch tensors:
 - ``a`` float32 [T+1, J, 3]: joint axis-angle.
 - ``jump`` bool [T+1]: frames labelled ``jump_up`` / ``jump_down``.
 - ``labels`` int64 [T+1]: ids into :data:`pets_usd.core.motion.BEHAVIOURS` (unknown or missing -> 0, idle).
+- ``goal`` float32 [3], ``goal_mask`` float32 [1], ``goal_label`` int64 []: where the window ends
+  (start frame) and its last label: the hindsight goal the generator is later asked to reach.
+- ``a_prev`` float32 [J, 3]: joint axis-angle one frame before the window (``a[0]`` when none).
+- ``hist`` float32 [H, 4, 4] (when ``history_frames``): the H root poses before the window.
+
+With ``body_units`` every length above is divided by the pet's body scale (see
+:mod:`pets_usd.data.conditions`).
 
 The start frame and conditions come from :func:`pets_usd.data.conditions.build_conditions`,
 the same code the generator uses.
@@ -61,6 +68,8 @@ class DataConfig:
         val_fraction: fraction of scenes held out for ``split="val"``.
         seed: seed of the split and of the samples.
         max_shift: largest augmentation translation (metres).
+        body_units: lengths in units of the pet's body scale (see pets_usd.data.conditions).
+        history_frames: root poses before each window given as its history (0 = none).
     """
 
     T: int = 64
@@ -73,6 +82,8 @@ class DataConfig:
     val_fraction: float = 0.1
     seed: int = 0
     max_shift: float = 2.0
+    body_units: bool = False
+    history_frames: int = 0
 
 
 @dataclass
@@ -304,26 +315,35 @@ class ClipDataset:
         import torch
 
         from pets_usd.data.augment import apply_to_world, random_yaw_translation
-        from pets_usd.data.conditions import ConditionConfig, build_conditions
+        from pets_usd.data.conditions import ConditionConfig, build_conditions, to_body_units
         from pets_usd.core.geometry.se3 import invert_rigid, rigid_to_9d
         from pets_usd.usd.scene import SceneMesh
 
         clip, s = self.window(index)
-        T = self.config.T
-        root = clip.root[s : s + T + 1]
+        T, H = self.config.T, self.config.history_frames
+        h0 = max(0, s - H)
+        root = clip.root[h0 : s + T + 1]
         scene = self._scenes[clip.scene_id]
         if transform is None and augment:
             transform = random_yaw_translation(rng, self.config.max_shift)
         if transform is not None:
             root, pts = apply_to_world(transform, root, scene.points)
             scene = SceneMesh(pts, scene.faces)
-        cfg = ConditionConfig(self.config.n_bg, self.config.n_limb, self.config.radius)
-        cond = build_conditions(scene, root[0], self._templates[clip.asset_id], cfg, rng)
-        g = invert_rigid(cond["start_frame"])[None] @ root
-        dg = rigid_to_9d(invert_rigid(g[:-1]) @ g[1:])
+        past, root = root[: s - h0], root[s - h0 :]
         labels = clip.labels[s : s + T + 1]
+        cfg = ConditionConfig(self.config.n_bg, self.config.n_limb, self.config.radius, self.config.body_units, H)
+        cond = build_conditions(scene, root[0], self._templates[clip.asset_id], cfg, rng, past=past,
+                                goal=root[-1][:3, 3], goal_label=int(labels[-1]))
+        g = to_body_units(invert_rigid(cond["start_frame"])[None] @ root, cond["body_scale"])
+        dg = rigid_to_9d(invert_rigid(g[:-1]) @ g[1:])
         jump_ids = [BEHAVIOURS.index(b) for b in JUMP_BEHAVIOURS]
+        extra = {"hist": torch.from_numpy(cond["hist"])} if H else {}
         return {
+            **extra,
+            "goal": torch.from_numpy(cond["goal"]),
+            "goal_mask": torch.from_numpy(cond["goal_mask"]),
+            "goal_label": torch.tensor(cond["goal_label"], dtype=torch.int64),
+            "a_prev": torch.from_numpy(np.ascontiguousarray(clip.so3[max(s - 1, 0)], dtype=np.float32)),
             "p_bg": torch.from_numpy(np.ascontiguousarray(cond["p_bg"], dtype=np.float32)),
             "p_limb": torch.from_numpy(np.ascontiguousarray(cond["p_limb"], dtype=np.float32)),
             "d_fg": torch.from_numpy(np.ascontiguousarray(cond["d_fg"], dtype=np.float32)),

@@ -4,7 +4,9 @@
 
 Choices where the paper is silent: each frame's trajectory input is [G_t, dG_t] as 6D rotation +
 translation (Fourier embedded); the decoder predicts A_t - A_0 in units of the per-joint standard
-deviation, so a generated clip starts continuously from the given A_0.
+deviation, so a generated clip starts continuously from the given A_0. With a history
+(``ModelConfig.history_frames`` > 0) MLP_A also sees A_0 - A_{-1}, the articulation's velocity
+into the clip, so a chained clip continues the previous one's step.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ class ArticulationVAE(nn.Module):
         >>> cfg = ModelConfig(num_steps=8, num_joints=2, code_dim=8, channels=8, hidden=8, time_dim=8)
         >>> vae = ArticulationVAE(cfg)
         >>> zg = vae.trajectory_codes(torch.zeros(2, 9, 18))
-        >>> za0 = vae.mlp_a0(torch.zeros(2, 6))
+        >>> za0 = vae.start_code(torch.zeros(2, 6))
         >>> mu, logvar = vae.encode(torch.zeros(2, 8, 6), zg, za0)
         >>> vae.decode(mu, zg, za0).shape
         torch.Size([2, 8, 6])
@@ -35,7 +37,7 @@ class ArticulationVAE(nn.Module):
         c, k, J3 = cfg.channels, cfg.code_dim, cfg.num_joints * 3
         self.fourier_traj = FourierEmbedding(18, cfg.fourier_octaves)
         self.mlp_g = mlp(self.fourier_traj.out_dim, cfg.hidden, c)  # MLP_G, per frame
-        self.mlp_a0 = mlp(J3, cfg.hidden, k)  # MLP_A
+        self.mlp_a0 = mlp(J3 * (2 if cfg.history_frames else 1), cfg.hidden, k)  # MLP_A
         self.register_buffer("tau", time_embedding(cfg.num_steps + 1, cfg.time_dim), persistent=False)
         self.mlp_at = mlp(J3, cfg.hidden, c)  # per-frame articulation features inside E_A
         self.enc_in = mlp(2 * c + cfg.time_dim, cfg.hidden, c)
@@ -44,6 +46,12 @@ class ArticulationVAE(nn.Module):
         self.dec_in = mlp(cfg.latent_articulation + k + c + cfg.time_dim, cfg.hidden, c)
         self.dec_conv = TemporalConv(c, blocks=3)
         self.dec_out = nn.Linear(c, J3)
+
+    def start_code(self, a0: Tensor, a_prev: Tensor | None = None) -> Tensor:
+        """z_A0 [B, K] from A_0 [B, J*3] and, with a history, A_{-1} [B, J*3] (default: A_0, at rest)."""
+        if not self.cfg.history_frames:
+            return self.mlp_a0(a0)
+        return self.mlp_a0(torch.cat([a0, a0 - (a0 if a_prev is None else a_prev)], dim=-1))
 
     def trajectory_codes(self, traj: Tensor) -> Tensor:
         """traj [B, T+1, 18] (normalised [G_t 9D, dG_t 9D]) -> z_Gt [B, T+1, C]."""

@@ -13,7 +13,16 @@ from typing import Any
 
 
 # value of each key for configs saved before the key existed (see ModelConfig.from_saved)
-LEGACY_VALUES: dict[str, Any] = {"cdd_unit_m": 1.0, "cdd_prior_weight": 0.0}
+LEGACY_VALUES: dict[str, Any] = {
+    "cdd_unit_m": 1.0,
+    "cdd_prior_weight": 0.0,
+    "body_units": False,
+    "history_frames": 0,
+    "use_goal": False,
+    "goal_dropout": 0.0,
+    "conditional_prior": False,
+    "articulation_decoded_fraction": 0.0,
+}
 
 
 @dataclass
@@ -63,6 +72,23 @@ class ModelConfig:
     cdd_limb_points: int = 32  # limb points used by L_CDD (strided subset, for CPU speed)
     cdd_bg_points: int = 512  # background points used by L_CDD (strided subset, for CPU speed)
     cdd_frame_stride: int = 4  # frames used by L_CDD: t = 0, s, 2s, ..., T
+    # motion that goes somewhere (issue 13/14 choices; the paper is silent on all of them)
+    # lengths in units of the pet's body scale (body length / 0.45 m): any cat size, one model
+    body_units: bool = True
+    # root poses before the clip given as a condition, so chained clips continue their motion
+    history_frames: int = 8
+    # the goal (where the clip ends, start frame, and the behaviour there) is a condition;
+    # training uses the clip's own end (hindsight goal), masked out in a goal_dropout share of clips
+    use_goal: bool = True
+    goal_dropout: float = 0.25
+    num_behaviours: int = 16  # size of the behaviour-label embedding (>= len(pets_usd.core.motion.BEHAVIOURS))
+    # a learned conditional prior p(z_G | c) instead of N(0, I): samples follow the condition
+    # (a fixed prior mapped onto a low-motion mode, issue 13)
+    conditional_prior: bool = True
+    # share of training clips whose articulation is conditioned on the decoded trajectory
+    # (posterior reconstruction, no gradient) instead of the ground truth: the articulation
+    # learns to step on the trajectories it will be given at sampling time
+    articulation_decoded_fraction: float = 0.5
     # ablation switches (paper Table 1)
     use_cdd: bool = True  # False: "w/o floating loss"
     use_dfg: bool = True  # False: "w/o D_fg" (D_fg enters neither encoder nor decoder)
@@ -116,6 +142,15 @@ class ModelConfig:
             raise ValueError("cdd_prior_weight must be >= 0")
         if self.time_dim % 2:
             raise ValueError("time_dim must be even")
+        if self.history_frames < 0:
+            raise ValueError("history_frames must be >= 0")
+        for name in ("goal_dropout", "articulation_decoded_fraction"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1]")
+        from pets_usd.core.motion import BEHAVIOURS
+
+        if self.num_behaviours < len(BEHAVIOURS):
+            raise ValueError(f"num_behaviours must be >= {len(BEHAVIOURS)} (the behaviour labels)")
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2, sort_keys=True)

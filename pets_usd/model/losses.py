@@ -20,7 +20,18 @@ def kl_normal(mu: Tensor, logvar: Tensor) -> Tensor:
         >>> float(kl_normal(torch.zeros(1, 4), torch.zeros(1, 4))[0])
         0.0
     """
-    return 0.5 * (mu.square() + logvar.exp() - 1.0 - logvar).sum(dim=-1)
+    return kl_normal_normal(mu, logvar, torch.zeros_like(mu), torch.zeros_like(logvar))
+
+
+def kl_normal_normal(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) -> Tensor:
+    """KL(N(mu_q, exp(logvar_q)) || N(mu_p, exp(logvar_p))) summed over latent dims -> [B].
+
+    Example:
+        >>> z = torch.zeros(1, 4)
+        >>> float(kl_normal_normal(z + 1, z, z, z)[0])  # 4 dims x (1 - 0)^2 / 2
+        2.0
+    """
+    return 0.5 * (logvar_p - logvar_q + (logvar_q.exp() + (mu_q - mu_p).square()) / logvar_p.exp() - 1.0).sum(dim=-1)
 
 
 def l1(pred: Tensor, target: Tensor) -> Tensor:

@@ -10,7 +10,7 @@ from torch import Tensor, nn
 from pets_usd.core.geometry.se3 import invert_rigid, rigid_from_9d, rigid_to_9d
 from pets_usd.model.articulation_vae import ArticulationVAE
 from pets_usd.model.config import ModelConfig
-from pets_usd.model.losses import floating_loss, kl_normal, l1
+from pets_usd.model.losses import floating_loss, kl_normal_normal, l1
 from pets_usd.model.trajectory_vae import TrajectoryVAE
 
 IDENTITY_9D = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
@@ -91,6 +91,19 @@ class MotionModel(nn.Module):
         """Root poses [B, T+1, 4, 4] decoded from z_G [B, Z_G] under the condition code, from g0 [B, 4, 4]."""
         return compose_steps(g0, self._denorm_dg(self.trajectory.decode(z_g, cond)))
 
+    def condition_code(self, batch: Mapping[str, Tensor], g0: Tensor, goal_keep: Tensor | None = None) -> Tensor:
+        """The trajectory VAE's condition code c_G [B, cond_dim] of a batch (training or sampling).
+
+        ``goal_keep`` [B] (0/1) masks goals out of some clips (goal dropout in training).
+        """
+        hist = batch.get("hist")
+        mask = batch.get("goal_mask")
+        if mask is not None and goal_keep is not None:
+            mask = mask * goal_keep[:, None]
+        return self.trajectory.conditions(
+            batch["p_bg"], batch["p_limb"], batch["d_fg"], rigid_to_9d(g0),
+            None if hist is None else rigid_to_9d(hist), batch.get("goal"), mask, batch.get("goal_label"))
+
     # ---- training -----------------------------------------------------------------------------
     def forward(
         self,
@@ -98,15 +111,21 @@ class MotionModel(nn.Module):
         eps_g: Tensor | None = None,
         eps_a: Tensor | None = None,
         z_prior: Tensor | None = None,
+        aux: Tensor | None = None,
     ) -> dict[str, Tensor]:
         """Loss terms for a batch (see the batch contract in pets_usd.data).
 
         Args:
             batch: "p_bg" [B, N_bg, 3], "p_limb" [B, N_limb, 3], "d_fg" [B, 1], "g" [B, T+1, 4, 4],
-                "a" [B, T+1, J, 3] (and "dg" [B, T, 9]; recomputed from "g" if absent).
+                "a" [B, T+1, J, 3] (and "dg" [B, T, 9]; recomputed from "g" if absent); optional
+                "hist" [B, H, 4, 4], "a_prev" [B, J, 3], "goal" [B, 3], "goal_mask" [B, 1],
+                "goal_label" [B] (absent: no history, no goal).
             eps_g, eps_a: reparameterisation noise [B, Z_G], [B, Z_A]; None uses the posterior mean.
-            z_prior: prior draws [B, Z_G] for the prior floating term (``cfg.cdd_prior_weight``); None
-                uses the prior mean (zeros).
+            z_prior: standard normal draws [B, Z_G] for the prior floating term
+                (``cfg.cdd_prior_weight``), mapped through the prior; None uses the prior mean.
+            aux: uniform draws [B, 2] in [0, 1): column 0 drops the goal where < ``cfg.goal_dropout``,
+                column 1 conditions the articulation on the decoded trajectory where <
+                ``cfg.articulation_decoded_fraction``. None (evaluation): neither.
 
         Returns:
             dict with "loss" (scalar) and per-term batch means ("recon_dg", "path", "kl_g", "cdd",
@@ -117,15 +136,17 @@ class MotionModel(nn.Module):
         g, a = batch["g"], batch["a"]
         B = g.shape[0]
         dg = batch["dg"] if "dg" in batch else relative_steps(g)
-        cond = self.trajectory.conditions(batch["p_bg"], batch["p_limb"], batch["d_fg"], rigid_to_9d(g[:, 0]))
+        goal_keep = None if aux is None else (aux[:, 0] >= cfg.goal_dropout).to(g.dtype)
+        cond = self.condition_code(batch, g[:, 0], goal_keep)
         dg_n = self._norm_dg(dg)
         mu_g, lv_g = self.trajectory.encode(dg_n, cond)
+        mu_p, lv_p = self.trajectory.prior(cond)
         z_g = mu_g if eps_g is None else mu_g + eps_g * (0.5 * lv_g).exp()
         dg_hat_n = self.trajectory.decode(z_g, cond)
         g_pred = compose_steps(g[:, 0], self._denorm_dg(dg_hat_n))
         recon_dg = l1(dg_hat_n, dg_n)
         path = l1(g_pred[:, 1:, :3, 3], g[:, 1:, :3, 3]) / cfg.path_scale_m
-        kl_g = kl_normal(mu_g, lv_g)
+        kl_g = kl_normal_normal(mu_g, lv_g, mu_p, lv_p)
         loss_g = recon_dg + cfg.path_weight * path + cfg.kl_trajectory * kl_g
         cdd = cdd_prior = torch.zeros(B, device=g.device)
         if cfg.use_cdd:
@@ -134,21 +155,27 @@ class MotionModel(nn.Module):
             cdd = floating_loss(g, g_pred, p_limb, p_bg, cfg.cdd_frame_stride) / cfg.cdd_unit_m
             loss_g = loss_g + cfg.cdd_weight * cdd
             if cfg.cdd_prior_weight > 0:
-                z0 = torch.zeros_like(mu_g) if z_prior is None else z_prior
+                z0 = mu_p if z_prior is None else mu_p + z_prior * (0.5 * lv_p).exp()
                 g_prior = self._decode_trajectory(g[:, 0], z0, cond)
                 cdd_prior = floating_loss(g, g_prior, p_limb, p_bg, cfg.cdd_frame_stride) / cfg.cdd_unit_m
                 loss_g = loss_g + cfg.cdd_prior_weight * cdd_prior
-        # articulation VAE, conditioned on the ground-truth trajectory (teacher forcing)
+        # articulation VAE, conditioned on the ground-truth trajectory (teacher forcing), or on the
+        # decoded one (no gradient) in a share of clips
         J3 = cfg.num_joints * 3
         a_flat = a.reshape(B, a.shape[1], J3)
-        z_traj = self.articulation.trajectory_codes(self._traj_features(g))
-        z_a0 = self.articulation.mlp_a0(a_flat[:, 0])
+        g_art = g
+        if aux is not None and cfg.articulation_decoded_fraction > 0:
+            use_dec = (aux[:, 1] < cfg.articulation_decoded_fraction)[:, None, None, None]
+            g_art = torch.where(use_dec, g_pred.detach(), g)
+        z_traj = self.articulation.trajectory_codes(self._traj_features(g_art))
+        a_prev = batch.get("a_prev")
+        z_a0 = self.articulation.start_code(a_flat[:, 0], None if a_prev is None else a_prev.reshape(B, J3))
         delta_n = (a_flat[:, 1:] - a_flat[:, :1]) / self.a_std
         mu_a, lv_a = self.articulation.encode(delta_n, z_traj, z_a0)
         z_a = mu_a if eps_a is None else mu_a + eps_a * (0.5 * lv_a).exp()
         delta_hat = self.articulation.decode(z_a, z_traj, z_a0)
         recon_a = l1(delta_hat, delta_n)
-        kl_a = kl_normal(mu_a, lv_a)
+        kl_a = kl_normal_normal(mu_a, lv_a, torch.zeros_like(mu_a), torch.zeros_like(lv_a))
         loss_a = recon_a + cfg.kl_articulation * kl_a
         a_pred = torch.cat([a_flat[:, :1], a_flat[:, :1] + delta_hat * self.a_std], dim=1).reshape(a.shape)
         loss = (loss_g + loss_a).mean()
@@ -166,12 +193,13 @@ class MotionModel(nn.Module):
         }
 
     # ---- inference ----------------------------------------------------------------------------
-    def decode_articulation(self, g: Tensor, a0: Tensor, z_a: Tensor) -> Tensor:
-        """A_0..A_T from a trajectory g [B, T+1, 4, 4], a0 [B, J, 3] and z_A [B, Z_A] -> [B, T+1, J, 3]."""
+    def decode_articulation(self, g: Tensor, a0: Tensor, z_a: Tensor, a_prev: Tensor | None = None) -> Tensor:
+        """A_0..A_T from a trajectory g [B, T+1, 4, 4], a0 [B, J, 3], z_A [B, Z_A] and (with a
+        history) A_{-1} [B, J, 3] -> [B, T+1, J, 3]."""
         B, J = a0.shape[0], self.cfg.num_joints
         a0f = a0.reshape(B, J * 3)
         z_traj = self.articulation.trajectory_codes(self._traj_features(g))
-        z_a0 = self.articulation.mlp_a0(a0f)
+        z_a0 = self.articulation.start_code(a0f, None if a_prev is None else a_prev.reshape(B, J * 3))
         delta = self.articulation.decode(z_a, z_traj, z_a0) * self.a_std
         return torch.cat([a0f[:, None], a0f[:, None] + delta], dim=1).reshape(B, -1, J, 3)
 
@@ -188,7 +216,9 @@ class MotionModel(nn.Module):
         Args:
             conditions: "p_bg" [N_bg, 3], "p_limb" [N_limb, 3], "d_fg" [1] (metres), optional
                 "g0" [4, 4] (start pose in the frame of p_bg; default identity) and "a0" [J, 3]
-                (default rest). A leading batch axis of 1 is accepted on each.
+                (default rest), and where the config uses them "hist" [H, 4, 4], "a_prev" [J, 3],
+                "goal" [3] + "goal_mask" [1] + "goal_label" [] (default: no history, no goal). A
+                leading batch axis of 1 is accepted on each.
             num_samples: N.
             generator: torch.Generator for the latent draws (fixed seed -> identical output).
 
@@ -214,9 +244,19 @@ class MotionModel(nn.Module):
         d_fg = one("d_fg", (1,)).reshape(num_samples, 1)
         g0 = one("g0", (4, 4), torch.eye(4))
         a0 = one("a0", (cfg.num_joints, 3), torch.zeros(cfg.num_joints, 3))
-        z_g = torch.randn(num_samples, cfg.latent_trajectory, generator=generator).to(dev)
+        batch = {"p_bg": p_bg, "p_limb": p_limb, "d_fg": d_fg}
+        if "hist" in conditions:
+            batch["hist"] = one("hist", (cfg.history_frames, 4, 4))
+        if "goal" in conditions:
+            batch["goal"] = one("goal", (3,))
+            batch["goal_mask"] = one("goal_mask", (1,), torch.ones(1)).reshape(num_samples, 1)
+            label = torch.as_tensor(conditions.get("goal_label", 0), dtype=torch.long, device=dev).reshape(-1)[:1]
+            batch["goal_label"] = label.expand(num_samples)
+        a_prev = one("a_prev", (cfg.num_joints, 3)) if "a_prev" in conditions else None
+        eps = torch.randn(num_samples, cfg.latent_trajectory, generator=generator).to(dev)
         z_a = torch.randn(num_samples, cfg.latent_articulation, generator=generator).to(dev)
-        cond = self.trajectory.conditions(p_bg, p_limb, d_fg, rigid_to_9d(g0))
-        g = self._decode_trajectory(g0, z_g, cond)
-        a = self.decode_articulation(g, a0, z_a)
+        cond = self.condition_code(batch, g0)
+        mu_p, lv_p = self.trajectory.prior(cond)
+        g = self._decode_trajectory(g0, mu_p + eps * (0.5 * lv_p).exp(), cond)
+        a = self.decode_articulation(g, a0, z_a, a_prev)
         return g, a

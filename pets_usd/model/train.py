@@ -38,7 +38,7 @@ from pets_usd.model.motion_model import MotionModel
 
 log = logging.getLogger(__name__)
 
-BATCH_KEYS = ("p_bg", "p_limb", "d_fg", "g", "dg", "a", "jump", "labels")
+BATCH_KEYS = ("p_bg", "p_limb", "d_fg", "g", "dg", "a", "jump", "labels", "goal", "goal_mask", "goal_label", "a_prev", "hist")
 LOSS_KEYS = ("loss", "recon_dg", "path", "kl_g", "cdd", "cdd_prior", "recon_a", "kl_a")
 
 
@@ -166,15 +166,18 @@ def make_batch(draws: Sequence[Mapping[str, torch.Tensor]], items: Sequence[tupl
     return {k: torch.stack([draws[e % len(draws)][k][i] for e, i in items]) for k in keys}
 
 
-def latent_noise(model_cfg: ModelConfig, seed: int, step: int, positions: Sequence[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Reparameterisation noise [b, Z_G], [b, Z_A] and prior draws [b, Z_G] for the samples at ``positions``."""
-    eg, ea, zp = [], [], []
+def latent_noise(model_cfg: ModelConfig, seed: int, step: int, positions: Sequence[int]
+                 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Reparameterisation noise [b, Z_G], [b, Z_A], prior draws [b, Z_G] and the uniform draws
+    [b, 2] of the goal dropout and the decoded-trajectory share, for the samples at ``positions``."""
+    eg, ea, zp, u = [], [], [], []
     for pos in positions:
         g = sample_generator(seed, step, pos, 1)
         eg.append(torch.randn(model_cfg.latent_trajectory, generator=g))
         ea.append(torch.randn(model_cfg.latent_articulation, generator=g))
         zp.append(torch.randn(model_cfg.latent_trajectory, generator=sample_generator(seed, step, pos, 2)))
-    return torch.stack(eg), torch.stack(ea), torch.stack(zp)
+        u.append(torch.rand(2, generator=sample_generator(seed, step, pos, 3)))
+    return torch.stack(eg), torch.stack(ea), torch.stack(zp), torch.stack(u)
 
 
 # ---- distributed --------------------------------------------------------------------------------
@@ -370,8 +373,8 @@ def train(
         items = global_batch(step, train_cfg.batch_size, n, train_cfg.seed)
         batch = make_batch(draws, [items[p] for p in positions])
         batch = {k: v.to(dist_info.device) for k, v in batch.items()}
-        eps_g, eps_a, z_prior = (x.to(dist_info.device) for x in latent_noise(model_cfg, train_cfg.seed, step, positions))
-        out = net(batch, eps_g, eps_a, z_prior)
+        eps_g, eps_a, z_prior, aux = (x.to(dist_info.device) for x in latent_noise(model_cfg, train_cfg.seed, step, positions))
+        out = net(batch, eps_g, eps_a, z_prior, aux)
         opt.zero_grad(set_to_none=True)
         out["loss"].backward()
         if train_cfg.grad_clip > 0:
@@ -423,7 +426,8 @@ def open_clip_dataset(folder: str | os.PathLike, model_cfg: ModelConfig, split: 
     from pets_usd.data import ClipDataset, DataConfig
 
     base = dict(T=model_cfg.num_steps, n_bg=model_cfg.num_bg_points, n_limb=model_cfg.num_limb_points,
-                cache_dir=os.environ.get("PETS_USD_CACHE") or None)
+                cache_dir=os.environ.get("PETS_USD_CACHE") or None, body_units=model_cfg.body_units,
+                history_frames=model_cfg.history_frames)
     if training:
         train_set = ClipDataset(folder, DataConfig(**base, augment=True), split="train", progress=progress)
         val_set = ClipDataset(folder, DataConfig(**base, augment=False), split="val")

@@ -55,18 +55,22 @@ def test_trajectory_vae_shapes_and_grads():
     vae = TrajectoryVAE(cfg)
     b = stack([synthetic_clip(i) for i in range(2)])
     cond = vae.conditions(b["p_bg"], b["p_limb"], b["d_fg"], torch.randn(2, 9))
-    assert cond.shape == (2, 4 * cfg.code_dim)
+    assert cond.shape == (2, 6 * cfg.code_dim)  # bg, limb, G_0, D_fg, history, goal
     mu, lv = vae.encode(b["dg"], cond)
     assert mu.shape == lv.shape == (2, cfg.latent_trajectory)
     out = vae.decode(mu + lv.exp(), cond)
     assert out.shape == (2, cfg.num_steps, 9)
-    _grads_flow(vae, out.square().sum())
+    mu_p, lv_p = vae.prior(cond)
+    assert mu_p.shape == lv_p.shape == mu.shape
+    _grads_flow(vae, out.square().sum() + mu_p.square().sum() + lv_p.sum())
 
 
 def test_trajectory_vae_without_dfg_has_smaller_condition():
     cfg = tiny_config(use_dfg=False)
     vae = TrajectoryVAE(cfg)
-    assert vae.mlp_fg is None and vae.cond_dim == 3 * cfg.code_dim
+    assert vae.mlp_fg is None and vae.cond_dim == 5 * cfg.code_dim
+    legacy = TrajectoryVAE(tiny_config(use_dfg=False, history_frames=0, use_goal=False, conditional_prior=False))
+    assert legacy.cond_dim == 3 * cfg.code_dim and legacy.prior_head is None
 
 
 def test_articulation_vae_shapes_and_grads():
@@ -74,7 +78,7 @@ def test_articulation_vae_shapes_and_grads():
     vae = ArticulationVAE(cfg)
     T, J = cfg.num_steps, cfg.num_joints
     zg = vae.trajectory_codes(torch.randn(2, T + 1, 18))
-    za0 = vae.mlp_a0(torch.randn(2, J * 3))
+    za0 = vae.start_code(torch.randn(2, J * 3), torch.randn(2, J * 3))
     mu, lv = vae.encode(torch.randn(2, T, J * 3), zg, za0)
     assert mu.shape == (2, cfg.latent_articulation)
     out = vae.decode(mu + lv.exp(), zg, za0)
