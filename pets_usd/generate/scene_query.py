@@ -25,6 +25,39 @@ class StartCheck:
     problem: str = ""
 
 
+def outward_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Unit face normals [F, 3] (zero for degenerate faces), each closed part's turned outwards.
+
+    Scenes come wound either way (a box authored counter-clockwise from inside faces in). The
+    faces are split into parts that share vertices; a part enclosing a negative signed volume
+    is wound inwards and its normals are flipped. Open parts (a floor plane) enclose no volume
+    and keep their winding.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    tri = points[faces]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    if len(faces) == 0:
+        return normals
+    f = len(faces)
+    rows = np.repeat(np.arange(f), 3)
+    graph = coo_matrix((np.ones(3 * f), (rows, f + faces.ravel())), shape=(f + len(points),) * 2)
+    _, label = connected_components(graph, directed=False)
+    part = label[:f]
+    centre = np.zeros((part.max() + 1, 3))
+    np.add.at(centre, part, tri.mean(1))
+    centre /= np.bincount(part)[:, None]
+    rel = tri - centre[part][:, None]
+    vol = np.bincount(part, np.einsum("ij,ij->i", rel[:, 0], np.cross(rel[:, 1], rel[:, 2])) / 6.0)
+    size = np.zeros(len(vol))
+    np.maximum.at(size, part, np.abs(rel).max((1, 2)))
+    inward = vol < -1e-3 * size ** 3
+    normals[inward[part]] *= -1.0
+    return normals
+
+
 class SceneQuery:
     """Ray and surface queries over a :class:`SceneMesh` (canonical frame).
 
@@ -41,8 +74,8 @@ class SceneQuery:
         self.mesh = trimesh.Trimesh(scene.points, scene.faces, process=False)
         self.body_length = body_length
         self.height = height
-        normals = self.mesh.face_normals
-        self._support = np.flatnonzero(normals @ UP > 0.8)
+        self.normals = outward_normals(scene.points, scene.faces)  # unit face normals [F, 3]
+        self._support = np.flatnonzero(self.normals @ UP > 0.8)
 
     def _first_hits(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
         """Distance [N] to the first hit along each ray (inf where none)."""
@@ -60,7 +93,7 @@ class SceneQuery:
         if not len(tri_idx):
             return False
         first = np.argmin(locs[:, 1])
-        return bool(self.mesh.face_normals[tri_idx[first]] @ UP > 0.2)
+        return bool(self.normals[tri_idx[first]] @ UP > 0.2)
 
     def support_height(self, xz: np.ndarray, below: np.ndarray) -> np.ndarray:
         """Height [N] of the highest surface under each (x, z) [N, 2] at or below ``below`` [N] (nan: none)."""

@@ -81,3 +81,11 @@ def apply_limb_joints(skel_prim: Usd.Prim, limb_joints: list[str], paw_joints: l
 
 def behavior_attr_path(prim_path: Sdf.Path) -> Sdf.Path:
     return prim_path.AppendProperty(ATTR_BEHAVIOR)
+
+
+GOAL_API = "PetsGoalAPI"
+ATTR_GOAL_ORDER = "pets:goal:order"
+ATTR_GOAL_BEHAVIOR = "pets:goal:behavior"
+ATTR_GOAL_WAIT = "pets:goal:wait"
+ATTR_GOAL_SOURCE_PRIM = "pets:goal:sourcePrim"
+ATTR_GOAL_IN_PLACE = "pets:goal:inPlace"

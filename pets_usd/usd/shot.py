@@ -5,6 +5,8 @@
 /Shot/Scene      references the scene layer's defaultPrim
 /Shot/Cat        references the pet asset; variantSet "motion" whose variants each
                  reference one animation layer (its overs on /Cat)
+/Shot/Goals      (directed motions) one Xform per beat, PetsGoalAPI applied, positioned in
+                 the shot's units and axes; :func:`read_shot_goals` reads them back
 ```
 Asset paths are written relative to the shot when the layers share a folder tree.
 """
@@ -12,6 +14,7 @@ Asset paths are written relative to the shot when the layers share a folder tree
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 from pxr import Kind, Sdf, Usd, UsdGeom
@@ -34,6 +37,7 @@ def write_shot(
     selected: str | None = None,
     force: bool = False,
     scene_prim: str | None = None,
+    goals: "list[ShotGoal] | None" = None,
 ) -> Path:
     """Write a shot composing a scene, a pet and its motions.
 
@@ -47,12 +51,15 @@ def write_shot(
         fps, start, end: time metadata.
         selected: the variant selected by default (the first one when None).
         scene_prim: prim path inside the scene layer when it has no defaultPrim.
+        goals: the direction's beats, authored under ``/Shot/Goals`` (:func:`author_goals`).
     """
     path = Path(path)
     with atomic_path(path, force) as tmp:
         # Authored in place beside the target so relative asset paths resolve while composing.
         stage = Usd.Stage.CreateNew(str(tmp))
         _author_shot(stage, path, scene_path, asset_path, animations, selected, scene_prim)
+        if goals:
+            author_goals(stage, goals)
         set_stage_metadata(stage, frame, default_prim="/Shot", fps=fps, start=start, end=end, comment="pets-usd shot")
         stage.GetRootLayer().Save()
         del stage
@@ -79,3 +86,83 @@ def _author_shot(stage, path, scene_path, asset_path, animations, selected, scen
             with vset.GetVariantEditContext():
                 cat.GetReferences().AddReference(relative_asset_path(anim, path))
         vset.SetVariantSelection(selected or next(iter(animations)))
+
+
+GOALS_PATH = "/Shot/Goals"
+
+
+@dataclass(frozen=True)
+class ShotGoal:
+    """One beat of a direction as a prim under ``/Shot/Goals`` (stage units and axes).
+
+    Attributes:
+        position: [3] where the goal is (ignored when ``in_place``).
+        order: visiting order.
+        behavior: behaviour label at the goal ("" = the model's choice).
+        wait: seconds to stay after arriving.
+        source_prim: the scene prim it was resolved from ("" for a point).
+        in_place: a beat without a target (a wait or a behaviour where the pet is).
+    """
+
+    position: tuple[float, float, float]
+    order: int
+    behavior: str = ""
+    wait: float = 0.0
+    source_prim: str = ""
+    in_place: bool = False
+
+
+def author_goals(stage: Usd.Stage, goals: "list[ShotGoal]") -> None:
+    """Author ``/Shot/Goals/Goal_<order>`` Xforms with PetsGoalAPI (translate = the goal position)."""
+    from pxr import Gf
+
+    from pets_usd.usd.schema import (ATTR_GOAL_BEHAVIOR, ATTR_GOAL_IN_PLACE, ATTR_GOAL_ORDER, ATTR_GOAL_SOURCE_PRIM,
+                                     ATTR_GOAL_WAIT, GOAL_API)
+
+    UsdGeom.Xform.Define(stage, GOALS_PATH)
+    for g in goals:
+        xf = UsdGeom.Xform.Define(stage, f"{GOALS_PATH}/Goal_{g.order:02d}")
+        xf.AddTranslateOp().Set(Gf.Vec3d(*map(float, g.position)))
+        prim = xf.GetPrim()
+        prim.ApplyAPI(GOAL_API)
+        prim.GetAttribute(ATTR_GOAL_ORDER).Set(int(g.order))
+        prim.GetAttribute(ATTR_GOAL_BEHAVIOR).Set(g.behavior or "")
+        prim.GetAttribute(ATTR_GOAL_WAIT).Set(float(g.wait))
+        prim.GetAttribute(ATTR_GOAL_SOURCE_PRIM).Set(g.source_prim or "")
+        prim.GetAttribute(ATTR_GOAL_IN_PLACE).Set(bool(g.in_place))
+
+
+def read_shot_goals(path: str | os.PathLike) -> "list[ShotGoal]":
+    """The goals under ``/Shot/Goals`` of a shot, in order, positions from their composed world transforms.
+
+    Raises:
+        InputError: the shot cannot be opened or has no goals.
+    """
+    from pets_usd.core.errors import InputError
+    from pets_usd.usd.schema import (ATTR_GOAL_BEHAVIOR, ATTR_GOAL_IN_PLACE, ATTR_GOAL_ORDER, ATTR_GOAL_SOURCE_PRIM,
+                                     ATTR_GOAL_WAIT, GOAL_API)
+
+    try:
+        stage = Usd.Stage.Open(str(path), Usd.Stage.LoadNone)
+    except Exception:
+        stage = None
+    if stage is None:
+        raise InputError(path, "cannot open the shot")
+    root = stage.GetPrimAtPath(GOALS_PATH)
+    if not root:
+        raise InputError(path, f"the shot has no {GOALS_PATH} (it was not directed)")
+    cache = UsdGeom.XformCache(Usd.TimeCode.Default())
+    out = []
+    for prim in Usd.PrimRange(root):
+        if GOAL_API not in prim.GetAppliedSchemas():
+            continue
+        m = cache.GetLocalToWorldTransform(prim)
+        p = m.ExtractTranslation()
+        out.append(ShotGoal((p[0], p[1], p[2]), int(prim.GetAttribute(ATTR_GOAL_ORDER).Get() or 0),
+                            str(prim.GetAttribute(ATTR_GOAL_BEHAVIOR).Get() or ""),
+                            float(prim.GetAttribute(ATTR_GOAL_WAIT).Get() or 0.0),
+                            str(prim.GetAttribute(ATTR_GOAL_SOURCE_PRIM).Get() or ""),
+                            bool(prim.GetAttribute(ATTR_GOAL_IN_PLACE).Get())))
+    if not out:
+        raise InputError(path, f"{GOALS_PATH} holds no PetsGoalAPI prims")
+    return sorted(out, key=lambda g: g.order)

@@ -24,7 +24,48 @@ def add_parser(sub, name, help_text):
     p.add_argument("-o", "--output", required=True, metavar="SHOT", help="shot layer to write (.usda)")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_goal_arguments(p)
     return p
+
+
+def _add_goal_arguments(p) -> None:
+    """Directing the pet: goals, goal prims, a behaviour, a direction file, goals read back from a shot."""
+    from pets_usd.core.motion import BEHAVIOURS
+
+    g = p.add_argument_group("direction", "Where the pet goes (default: it wanders, picking seeded reachable goals). "
+                             "Goals are authored under /Shot/Goals; move them in a viewer and regenerate with --shot-goals.")
+    g.add_argument("--goal", dest="waypoints", action="append", type=lambda t: ("goal", t), metavar="X,Y,Z",
+                   help="a goal in stage units (repeatable, with --goal-prim: waypoints in the order given)")
+    g.add_argument("--goal-prim", dest="waypoints", action="append", type=lambda t: ("goal_prim", t), metavar="PATH",
+                   help="a scene prim whose top surface is the goal, e.g. /World/sofa; PATH[INDEX] for a PointInstancer instance")
+    g.add_argument("--behavior", "--behaviour", dest="behavior", choices=BEHAVIOURS, metavar="|".join(BEHAVIOURS),
+                   help="what the pet does at the last goal (walk/trot: the gait there; jump_up/jump_down: reach it by a jump)")
+    g.add_argument("--direction", metavar="FILE", help="a JSON or YAML list of beats: goal / goal_prim / behavior / wait")
+    g.add_argument("--shot-goals", metavar="SHOT", help="regenerate toward the /Shot/Goals of an earlier shot (e.g. after moving them); "
+                   "to replace that shot, give it as -o too with --force")
+    g.add_argument("--no-wander", action="store_true", help="without goals, leave the motion to the model (no wandering)")
+
+
+def _direction(args):
+    """The Direction asked for by the flags (None: none), or CLIError for conflicting flags."""
+    from pets_usd.core.errors import CLIError
+    from pets_usd.generate.direction import Direction, direction_from_shot_goals
+
+    given = [n for n, v in (("--goal/--goal-prim", args.waypoints), ("--direction", args.direction),
+                            ("--shot-goals", args.shot_goals)) if v]
+    if len(given) > 1:
+        raise CLIError(f"give one of {', '.join(given)}, not several")
+    if args.direction:
+        if args.behavior:
+            raise CLIError("--behavior goes with --goal/--goal-prim; a direction file names behaviours per beat")
+        return Direction.from_file(args.direction)
+    if args.shot_goals:
+        from pets_usd.usd.shot import read_shot_goals
+
+        return direction_from_shot_goals(read_shot_goals(args.shot_goals), args.shot_goals)
+    if args.waypoints or args.behavior:
+        return Direction.from_goals(args.waypoints or [], args.behavior)
+    return None
 
 
 def run(args) -> int:
@@ -34,7 +75,7 @@ def run(args) -> int:
                          time=args.time, use_cache=not args.no_cache,
                          contact_cleanup=not args.no_contact_cleanup)
     result = generate(args.scene, args.pet, args.output, cfg, start=args.start, auto_start=args.auto_start,
-                      force=args.force, progress=not args.quiet)
+                      force=args.force, progress=not args.quiet, direction=_direction(args), wander=not args.no_wander)
     for name, path in result.animations.items():
         m = result.motions[name]
         print(f"{name}: {path} ({m.num_frames} frames, {m.duration:.1f} s)")

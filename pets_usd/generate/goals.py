@@ -1,0 +1,402 @@
+"""Goals on a stage: resolving a direction's beats to reachable spots, and planning per-clip waypoints.
+
+:func:`resolve_direction` turns every beat of a :class:`~pets_usd.generate.direction.Direction`
+into a spot on the scene's affordances (:mod:`pets_usd.generate.affordances`) — a point in stage
+units snapped onto the surface under it, or a prim's top surface found through
+``UsdGeom.BBoxCache`` (a PointInstancer instance as ``PATH[INDEX]``; any upAxis/metersPerUnit) —
+and checks that each is reachable from the one before. A bad goal raises
+:class:`~pets_usd.core.errors.InputError` in one line naming the goal, the reason (off the stage,
+inside furniture, no route, a prim that does not exist or has no top surface) and the nearest
+reachable spot, before anything is written.
+
+:class:`GoalPlanner` is the ``goals(sample_index, clip_index, root_pose)`` callable the sampler
+asks before each clip: it routes (A*) from where the pet is to the current beat's spot and hands
+out the point one clip further along the route (a clip is the model's T frames, 64 = 2.13 s; a
+walking cat covers 0.5-1 m/s), stopping at a jump's landing; it holds a spot for waits and
+arrival behaviours, then moves to the next beat. With no direction it wanders: seeded random
+reachable goals, one after another.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pets_usd.core.errors import InputError
+from pets_usd.core.motion import BEHAVIOURS
+from pets_usd.generate.affordances import JUMP, Affordances
+from pets_usd.generate.direction import Beat, Direction
+
+__all__ = ["ARRIVAL_BEHAVIOURS", "GoalPlanner", "ResolvedGoal", "ShotPlan", "plan_shot", "prim_top", "resolve_direction"]
+
+WALK_SPEED = 0.75  # m/s for a 0.45 m cat: the middle of the 0.5-1 m/s walk
+TROT_SPEED = 1.4
+ARRIVAL_BEHAVIOURS = ("idle", "sit", "lie", "groom")
+_INSTANCE = re.compile(r"^(?P<path>/.*?)\[(?P<index>\d+)\]$")
+
+
+@dataclass(frozen=True)
+class ResolvedGoal:
+    """A beat resolved on the scene (canonical frame).
+
+    Attributes:
+        beat: the beat as given.
+        position: [3] the spot (on its surface), or None for a beat that stays where the pet is.
+        node: the affordance node of the spot (None with ``position``).
+        label: the goal as the user wrote it, for messages.
+    """
+
+    beat: Beat
+    position: np.ndarray | None
+    node: int | None
+    label: str
+
+
+def _stage_point(p_canonical: np.ndarray, frame) -> str:
+    from pets_usd.generate.sampling import _format_stage_point
+
+    return _format_stage_point(np.asarray(p_canonical, dtype=np.float64), frame)
+
+
+def _to_canonical(p_stage, frame) -> np.ndarray:
+    return (frame.stage_to_canonical() @ np.append(np.asarray(p_stage, dtype=np.float64), 1.0))[:3]
+
+
+def prim_top(stage, text: str, frame, affordances: Affordances, time=None) -> tuple[np.ndarray | None, str]:
+    """The top surface spot [3] (canonical) of a prim, or (None, reason).
+
+    ``text`` is a prim path, or ``PATH[INDEX]`` for instance INDEX of a PointInstancer. The prim's
+    world bounds (``UsdGeom.BBoxCache``, default and render purposes) give its footprint and height
+    range; among the surfaces inside the footprint above its base, the top one is the highest of
+    those at least half as large as the largest (a sofa's seat, not its back; a shelf's top
+    board); the spot is the cell of it nearest its middle.
+    """
+    from pxr import Usd, UsdGeom
+
+    m = _INSTANCE.match(text)
+    path, index = (m["path"], int(m["index"])) if m else (text, None)
+    try:
+        prim = stage.GetPrimAtPath(path)
+    except Exception:  # malformed path
+        prim = None
+    if not prim:
+        return None, f"prim {path} does not exist in the scene"
+    time = Usd.TimeCode.EarliestTime() if time is None else Usd.TimeCode(time)
+    cache = UsdGeom.BBoxCache(time, [UsdGeom.Tokens.default_, UsdGeom.Tokens.render], useExtentsHint=False)
+    if index is not None:
+        if not prim.IsA(UsdGeom.PointInstancer):
+            return None, f"prim {path} is not a PointInstancer (PATH[INDEX] names an instance)"
+        count = len(UsdGeom.PointInstancer(prim).GetProtoIndicesAttr().Get(time) or [])
+        if index >= count:
+            return None, f"PointInstancer {path} has {count} instances, not {index + 1}"
+        box = cache.ComputePointInstanceWorldBound(UsdGeom.PointInstancer(prim), index)
+    else:
+        box = cache.ComputeWorldBound(prim)
+    rng = box.ComputeAlignedRange()
+    if rng.IsEmpty():
+        return None, f"prim {text} has no geometry (no top surface)"
+    lo_s, hi_s = np.array(rng.GetMin()), np.array(rng.GetMax())
+    corners = np.array([[x, y, z] for x in (lo_s[0], hi_s[0]) for y in (lo_s[1], hi_s[1]) for z in (lo_s[2], hi_s[2])])
+    can = np.array([_to_canonical(c, frame) for c in corners])
+    lo, hi = can.min(0), can.max(0)
+    cfg = affordances.config
+    tol = cfg.step
+    n = affordances.nodes
+    inside = (n[:, 0] >= lo[0]) & (n[:, 0] <= hi[0]) & (n[:, 2] >= lo[2]) & (n[:, 2] <= hi[2])
+    inside &= (n[:, 1] <= hi[1] + tol) & (n[:, 1] >= lo[1] - tol)
+    if hi[1] - lo[1] > cfg.step:  # not a flat prim: leave out the floor under and around it
+        inside &= n[:, 1] > lo[1] + cfg.step
+    if not inside.any():
+        return None, f"prim {text} has no top surface the pet can stand on"
+    regions, counts = np.unique(affordances.node_region[inside], return_counts=True)
+    big = regions[counts >= 0.5 * counts.max()]
+    heights = np.array([np.median(n[inside & (affordances.node_region == r), 1]) for r in big])
+    top = big[np.argmax(heights)]
+    ids = np.flatnonzero(inside & (affordances.node_region == top))
+    mid = n[ids].mean(0)
+    return n[ids[np.argmin(np.linalg.norm(n[ids][:, [0, 2]] - mid[[0, 2]], axis=1))]].copy(), ""
+
+
+def _locate(point: np.ndarray, affordances: Affordances, query) -> tuple[int | None, str]:
+    """The node of a goal point (canonical), or (None, reason): off the stage / inside furniture."""
+    lo, hi = affordances.bounds
+    cfg = affordances.config
+    if point[0] < lo[0] or point[0] > hi[0] or point[2] < lo[2] or point[2] > hi[2] or point[1] < lo[1] - cfg.step:
+        return None, "off the stage"
+    node = affordances.node_at(point, cfg.step)
+    if node is not None:
+        return node, ""
+    if query._inside(point):
+        return None, "inside furniture"
+    # a point above a surface drops onto it (the highest standable cell under it)
+    n = affordances.nodes
+    col = np.flatnonzero((np.hypot(n[:, 0] - point[0], n[:, 2] - point[2]) <= 1.5 * cfg.cell) & (n[:, 1] <= point[1] + cfg.step))
+    below = query.support_height(point[None, [0, 2]], np.array([point[1] + cfg.step]))[0]
+    if len(col):
+        best = col[np.argmax(n[col, 1])]
+        if np.isfinite(below) and abs(n[best, 1] - below) <= cfg.step:
+            return int(best), ""
+    if np.isfinite(below):
+        return None, "inside furniture or without room for the pet (no standable surface there)"
+    return None, "off the stage (no surface under it)"
+
+
+def resolve_direction(direction: Direction, affordances: Affordances, query, stage, frame, start_pose: np.ndarray,
+                      scene_label: str, time=None) -> list[ResolvedGoal]:
+    """Resolve and check every beat (see the module docstring).
+
+    Args:
+        direction: the beats.
+        affordances: the scene's surfaces and graph.
+        query: the scene's :class:`~pets_usd.generate.scene_query.SceneQuery`.
+        stage: the scene stage (for ``goal_prim``).
+        frame: the stage's :class:`~pets_usd.usd.stage.StageFrame` (goal points are in its units).
+        start_pose: canonical start pose [4, 4].
+        scene_label: the scene file, for messages.
+
+    Raises:
+        InputError: ``<direction source>: <goal>: <reason>; nearest reachable spot: X,Y,Z``.
+    """
+    source = direction.source or scene_label
+    if affordances.num_nodes == 0:
+        raise InputError(scene_label, "the scene has no surface a pet can stand on")
+    current = affordances.nearest_node(start_pose[:3, 3])
+    reach = affordances.reachable_from(current)
+    out = []
+    for i, beat in enumerate(direction.beats):
+        label = beat.describe()
+        prefix = f"beat {i + 1} ({label})" if len(direction.beats) > 1 else label
+        if not beat.has_target:
+            out.append(ResolvedGoal(beat, None, None, label))
+            continue
+        if beat.goal_prim is not None:
+            point, why = prim_top(stage, beat.goal_prim, frame, affordances, time)
+            node = None if point is None else affordances.node_at(point, 1e-6)
+        else:
+            point = _to_canonical(beat.goal, frame)
+            node, why = _locate(point, affordances, query)
+        if node is None:
+            near = _nearest_hint(affordances, reach, point, frame)
+            raise InputError(source, f"{prefix}: {why}{near}")
+        if not reach[node]:
+            near = _nearest_hint(affordances, reach, affordances.nodes[node], frame)
+            whence = "the start" if not out or all(g.node is None for g in out) else "the previous goal"
+            raise InputError(source, f"{prefix}: no route from {whence} (jumps reach {affordances.config.jump_up:.2g} m up, "
+                                     f"{affordances.config.jump_down:.2g} m down){near}")
+        out.append(ResolvedGoal(beat, affordances.nodes[node].copy(), int(node), label))
+        reach = affordances.reachable_from(int(node))
+    return out
+
+
+def _nearest_hint(affordances: Affordances, reach: np.ndarray, point, frame) -> str:
+    if point is None or not reach.any():
+        return ""
+    node = affordances.nearest_node(point, among=reach)
+    return f"; nearest reachable spot: {_stage_point(affordances.nodes[node], frame)}"
+
+
+# ---------------------------------------------------------------------- planning
+
+
+@dataclass
+class _State:
+    beat: int = 0
+    spent: int = 0
+    budget: int | None = None
+    hold: int | None = None
+    arrived: bool = False
+    goals: list = field(default_factory=list)
+    rng: np.random.Generator | None = None
+    last: np.ndarray | None = None
+    label: str | None = None
+
+
+class GoalPlanner:
+    """Per-clip goals for the sampler: ``planner(sample_index, clip_index, root_pose [4, 4]) -> [3] | None``.
+
+    Args:
+        affordances: the scene's surfaces and graph.
+        goals: resolved beats (:func:`resolve_direction`); empty = wander.
+        clip_seconds: length of one model clip (T / fps).
+        body_scale: the pet's ``Skeleton.body_scale`` (speeds and tolerances scale with it).
+        seed: wandering seed.
+        wander: pick new reachable goals when the beats are done (default: only without beats).
+        arrive: distance (metres, x body scale) within which a goal counts as reached.
+    """
+
+    def __init__(self, affordances: Affordances, goals: list[ResolvedGoal], clip_seconds: float, body_scale: float = 1.0,
+                 seed: int = 0, wander: bool | None = None, arrive: float = 0.15):
+        self.affordances = affordances
+        self.goals = list(goals)
+        self.clip_seconds = float(clip_seconds)
+        self.scale = float(body_scale)
+        self.seed = int(seed)
+        self.wander = (not self.goals) if wander is None else bool(wander)
+        self.arrive = arrive * self.scale
+        self._states: dict[int, _State] = {}
+        self.log: dict[int, list[tuple[int, np.ndarray | None, str | None]]] = {}
+
+    # -- the sampler's callables ------------------------------------------------------
+    def __call__(self, sample_index: int, clip_index: int, root_pose: np.ndarray) -> tuple[np.ndarray, int] | None:
+        """The clip's goal: (canonical position [3], behaviour id of :data:`BEHAVIOURS`), or None (no goal)."""
+        goal, label = self._next(sample_index, clip_index, np.asarray(root_pose, dtype=np.float64))
+        self.log.setdefault(sample_index, []).append((clip_index, None if goal is None else goal.copy(), label))
+        if goal is None:
+            return None
+        return goal, BEHAVIOURS.index(label) if label in BEHAVIOURS else 0
+
+    def behavior(self, sample_index: int, clip_index: int, root_pose: np.ndarray) -> str | None:
+        """The behaviour label wanted at the end of the clip the last ``__call__`` planned for this sample."""
+        st = self._states.get(sample_index)
+        return None if st is None else st.label
+
+    # -- planning ------------------------------------------------------------------------
+    def _speed(self, behavior: str | None) -> float:
+        return (TROT_SPEED if behavior == "trot" else WALK_SPEED) * self.scale
+
+    def _state(self, s: int, clip: int) -> _State:
+        if clip == 0 or s not in self._states:
+            self._states[s] = _State(goals=list(self.goals), rng=np.random.default_rng([self.seed, s, 0x77616E64]))
+        return self._states[s]
+
+    def _next(self, s: int, clip: int, pose: np.ndarray) -> tuple[np.ndarray | None, str | None]:
+        st = self._state(s, clip)
+        pos = pose[:3, 3]
+        for _ in range(len(st.goals) + 2):
+            if st.beat >= len(st.goals):
+                if not self.wander:
+                    st.label = st.label if st.last is not None else None
+                    return (None if st.last is None else st.last.copy()), st.label
+                st.goals.append(self._wander_goal(st, pos))
+            g = st.goals[st.beat]
+            beat = g.beat
+            if g.position is None:  # stay here: a wait or a behaviour in place
+                if st.hold is None:
+                    st.hold = max(1, math.ceil(beat.wait / self.clip_seconds)) if (beat.wait or beat.behavior) else 0
+                    st.last = pos.copy()
+                if st.hold > 0:
+                    st.hold -= 1
+                    st.label = beat.behavior or "idle"
+                    return st.last.copy(), st.label
+                self._advance(st)
+                continue
+            if not st.arrived:
+                dist = float(np.linalg.norm(pos - g.position))
+                if st.budget is None:
+                    route = self._route(pos, g.node)
+                    length = self.affordances.route_length(route) if route else dist
+                    st.budget = math.ceil(length / (self._speed(beat.behavior) * self.clip_seconds)) + 3
+                if dist > self.arrive and st.spent < st.budget:
+                    st.spent += 1
+                    point, label = self._waypoint(pos, g)
+                    st.label = label
+                    st.last = g.position.copy()
+                    return point, label
+                st.arrived = True
+                post = beat.behavior in ARRIVAL_BEHAVIOURS
+                st.hold = math.ceil(beat.wait / self.clip_seconds) if beat.wait else (1 if post else 0)
+            if st.hold > 0:
+                st.hold -= 1
+                st.label = beat.behavior if beat.behavior in ARRIVAL_BEHAVIOURS else "idle"
+                st.last = g.position.copy()
+                return g.position.copy(), st.label
+            self._advance(st)
+        return (None if st.last is None else st.last.copy()), st.label
+
+    @staticmethod
+    def _advance(st: _State) -> None:
+        st.beat += 1
+        st.spent, st.budget, st.hold, st.arrived = 0, None, None, False
+
+    def _route(self, pos: np.ndarray, goal_node: int) -> list[int] | None:
+        return self.affordances.route(self.affordances.nearest_node(pos), goal_node)
+
+    def _waypoint(self, pos: np.ndarray, g: ResolvedGoal) -> tuple[np.ndarray, str]:
+        """The point one clip along the route to ``g`` (a jump's landing ends it), and the clip's label."""
+        aff = self.affordances
+        route = self._route(pos, g.node)
+        gait = g.beat.behavior if g.beat.behavior in ("walk", "trot") else "walk"
+        if not route or len(route) < 2:
+            return g.position.copy(), gait
+        pts = aff.nodes[route]
+        kinds = aff.route_edge_kinds(route)
+        step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        budget = self._speed(g.beat.behavior) * self.clip_seconds
+        travelled = 0.0
+        for k, (d, kind) in enumerate(zip(step, kinds)):
+            if kind == JUMP:
+                if travelled < 0.3 * budget:  # close to the take-off: this clip jumps
+                    return pts[k + 1].copy(), "jump_up" if pts[k + 1, 1] > pts[k, 1] else "jump_down"
+                return pts[k].copy(), gait  # walk to the take-off first
+            travelled += d
+            if travelled >= budget:
+                return pts[k + 1].copy(), gait
+        return pts[-1].copy(), (g.beat.behavior if g.beat.behavior in ("jump_up", "jump_down") else gait)
+
+    def _wander_goal(self, st: _State, pos: np.ndarray) -> ResolvedGoal:
+        """A seeded random reachable spot 1-4 m (x body scale) away, with a random arrival behaviour."""
+        aff = self.affordances
+        here = aff.nearest_node(pos)
+        reach = aff.reachable_from(here)
+        ids = np.flatnonzero(reach)
+        d = np.linalg.norm(aff.nodes[ids] - pos, axis=1)
+        ring = ids[(d >= 1.0 * self.scale) & (d <= 4.0 * self.scale)]
+        pick = int(st.rng.choice(ring if len(ring) else ids))
+        behavior = str(st.rng.choice(np.array(["idle", "sit", "lie", "groom", "walk", "trot"])))
+        beat = Beat(goal=None, behavior=behavior)
+        return ResolvedGoal(beat, aff.nodes[pick].copy(), pick, f"wander {pick}")
+
+
+# ---------------------------------------------------------------------- one call for generate()
+
+
+@dataclass
+class ShotPlan:
+    """What :func:`plan_shot` made for a generation.
+
+    Attributes:
+        planner: the per-clip goals callable (None when neither directed nor wandering).
+        goals: the resolved beats (empty when wandering).
+        shot_goals: the beats as :class:`pets_usd.usd.shot.ShotGoal` for ``/Shot/Goals`` (stage units).
+        affordances: the scene's affordances.
+        from_cache: whether the affordances came from the cache.
+    """
+
+    planner: GoalPlanner | None
+    goals: list[ResolvedGoal]
+    shot_goals: list
+    affordances: Affordances | None
+    from_cache: bool = False
+
+
+def plan_shot(stage, scene_label: str, query, skeleton, start_pose: np.ndarray, direction: Direction | None,
+              frame, clip_seconds: float, seed: int, wander: bool = True, scene_key: str | None = None,
+              time=None) -> ShotPlan:
+    """Affordances (cached under ``scene_key``), the direction resolved and checked, and its planner.
+
+    Raises:
+        InputError: a bad goal (see :func:`resolve_direction`); nothing has been written.
+    """
+    from pets_usd.generate.affordances import cached_affordances
+    from pets_usd.usd.shot import ShotGoal
+
+    directed = direction is not None and len(direction.beats) > 0
+    if not directed and not wander:
+        return ShotPlan(None, [], [], None)
+    aff, hit = cached_affordances(query, scene_key, skeleton.body_scale)
+    if aff.num_nodes == 0:
+        if directed:
+            raise InputError(scene_label, "the scene has no surface a pet can stand on, so goals cannot be reached")
+        return ShotPlan(None, [], [], aff, hit)
+    goals = resolve_direction(direction, aff, query, stage, frame, start_pose, scene_label, time) if directed else []
+    planner = GoalPlanner(aff, goals, clip_seconds, skeleton.body_scale, seed, wander=None if directed else True)
+    shot_goals, where = [], start_pose[:3, 3]
+    for i, g in enumerate(goals):
+        where = g.position if g.position is not None else where
+        p = (frame.canonical_to_stage() @ np.append(where, 1.0))[:3]
+        shot_goals.append(ShotGoal(tuple(float(v) for v in p), i, g.beat.behavior or "", float(g.beat.wait),
+                                   g.beat.goal_prim or "", g.position is None))
+    return ShotPlan(planner, goals, shot_goals, aff, hit)
