@@ -1,13 +1,24 @@
-"""End-to-end generation latency on a ~1M-triangle stage: stage reading, start checks, model, authoring;
-cold (no scene cache) and with the scene cache, in one run. Prints each part and the cached/cold ratio.
+"""End-to-end generation latency on a ~1M-triangle stage: stage reading, start checks, model, authoring.
 
-    python benchmarks/bench_generate.py [--triangles 1000000] [--checkpoint CKPT]
+Three things are measured separately, in one run:
+
+- ``first``: the first call in the process (imports, torch and USD warm-up, empty scene cache);
+  reported on its own, never used as the baseline;
+- ``cold``: a warm process with an emptied scene cache (the stage is read and triangulated);
+- ``warm``: the same warm process with the scene cache filled by the cold run.
+
+``cold`` and ``warm`` alternate ``--repeats`` times (the cache folder emptied before each cold
+run); the best of each is reported with the cold/warm ratio, so the ratio is the scene cache's
+gain alone, not the process warm-up's.
+
+    python benchmarks/bench_generate.py [--triangles 1000000] [--checkpoint CKPT] [--repeats 2]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -22,6 +33,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--triangles", type=int, default=1_000_000)
     parser.add_argument("--checkpoint", default=None, help="default: the shipped checkpoint")
+    parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args()
     from pets_usd.generate.sampling import GenerateConfig, generate, load_generator_model
     from pets_usd.core.species.template import default_cat
@@ -35,19 +47,30 @@ def main() -> None:
         print(f"built stage with ~{args.triangles:,} triangles in {time.perf_counter() - t0:.1f} s")
         write_cat_asset(default_cat(), tmp / "cat.usda")
         model = load_generator_model(args.checkpoint)
-        runs = {}
-        for label in ("cold", "cached"):
+        cache = tmp / "cache"
+
+        def run(label: str) -> tuple[float, dict, bool]:
             cfg = GenerateConfig(samples=1, seconds=4.0, seed=0, use_cache=True)
             t0 = time.perf_counter()
-            res = generate(room, tmp / "cat.usda", tmp / label / "shot.usda", cfg, start="-3.5,0,-4.5,90", model=model)
-            total = time.perf_counter() - t0
-            runs[label] = (total, res.timings, res.scene_from_cache)
-        for label, (total, timings, hit) in runs.items():
-            parts = ", ".join(f"{k} {v:.3f}s" for k, v in timings.items())
-            print(f"{label:6s} total {total:.3f}s (scene cache hit: {hit}): {parts}")
-        print(f"ratio cold/cached total: {runs['cold'][0] / runs['cached'][0]:.2f}x; "
-              f"stage_read cold/cached: {runs['cold'][1]['stage_read'] / max(runs['cached'][1]['stage_read'], 1e-9):.1f}x")
+            res = generate(room, tmp / "cat.usda", tmp / label / "shot.usda", cfg, start="-3.5,0,-4.5,90", model=model,
+                           force=True)
+            return time.perf_counter() - t0, res.timings, res.scene_from_cache
 
+        runs = {"first": [run("first")], "cold": [], "warm": []}
+        for _ in range(args.repeats):
+            shutil.rmtree(cache, ignore_errors=True)
+            runs["cold"].append(run("cold"))
+            runs["warm"].append(run("warm"))
+        assert not runs["first"][0][2] and not any(r[2] for r in runs["cold"]) and all(r[2] for r in runs["warm"])
+        best = {label: min(rs, key=lambda r: r[0]) for label, rs in runs.items()}
+        for label, (total, timings, hit) in best.items():
+            parts = ", ".join(f"{k} {v:.3f}s" for k, v in timings.items())
+            every = ", ".join(f"{r[0]:.3f}" for r in runs[label])
+            print(f"{label:5s} best total {total:.3f}s of [{every}] (scene cache hit: {hit}): {parts}")
+        cold, warm = best["cold"], best["warm"]
+        print(f"warm process, ratio cold/warm scene cache: total {cold[0] / warm[0]:.2f}x; "
+              f"stage_read {cold[1]['stage_read'] / max(warm[1]['stage_read'], 1e-9):.1f}x; "
+              f"first call / warm-process cold: {best['first'][0] / cold[0]:.2f}x")
 
 if __name__ == "__main__":
     main()
