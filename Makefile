@@ -6,8 +6,10 @@ DEMO_OUT ?= out/demo
 .PHONY: install demo test bench schema
 
 install:
-	@command -v apt-get >/dev/null 2>&1 && ! ldconfig -p 2>/dev/null | grep -q libLLVM.so.19 && \
-		(apt-get install -y -q libllvm19 >/dev/null 2>&1 || (apt-get update -q >/dev/null 2>&1 && apt-get install -y -q libllvm19 >/dev/null 2>&1)) || true
+	@if command -v apt-get >/dev/null 2>&1 && ! ldconfig -p 2>/dev/null | grep -q libLLVM.so.19; then \
+		apt-get install -y -q libllvm19 >/dev/null 2>&1 || (apt-get update -q >/dev/null && apt-get install -y -q libllvm19 >/dev/null) || \
+		{ echo "make install: apt-get could not install libllvm19 (Mitsuba's llvm_ad_rgb needs it; without it every 'auto' render is scalar_rgb)" >&2; exit 1; }; \
+	fi
 	$(PIP) install -q torch==2.13.0
 	$(PIP) install -q -e ".[dev,fast]"
 
