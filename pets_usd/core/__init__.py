@@ -10,9 +10,10 @@ Subpackages and modules:
     species: the quad skeleton, Gaussian bones, skinning weights, the template cat.
     kinematics: forward kinematics, LBS/DQS skinning and the leg IK.
     axes: up-axis and unit conversions between a source's frame and the canonical one.
+    config: the named choices (``Literal`` types) and field checks the library's configs share.
     motion: :class:`~pets_usd.core.motion.Motion` (root poses + joint rotations at an fps).
     errors: the project's exception types.
-    io: atomic file writing.
+    io: atomic file writing, and rolling back a writer's partial outputs.
 """
 
-__all__ = ["axes", "errors", "geometry", "io", "kinematics", "motion", "species"]
+__all__ = ["axes", "config", "errors", "geometry", "io", "kinematics", "motion", "species"]

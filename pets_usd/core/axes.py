@@ -1,5 +1,8 @@
 """Axis conventions of the sources the importers read, and their conversion to canonical.
 
+The one implementation of the axis maths: :class:`pets_usd.usd.stage.StageFrame` builds
+its stage <-> canonical matrices from :func:`up_axis_matrix` and :func:`rigid_scale_translation`.
+
 Canonical (the project's maths, :data:`pets_usd.usd.stage.CANONICAL`): Y-up, metres,
 the animal facing +Z, its left = +X. That is also OpenGL's camera-free "object"
 convention Lab4D uses for its rest shapes (+y up, head +z, left +x).
@@ -18,13 +21,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from pets_usd.core.config import UpAxis, Units, check_choice, choices
+
 #: [4, 4] OpenCV <-> OpenGL/USD axes (y and z negated). Its own inverse.
 CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
 
 #: [4, 4] Z-up -> Y-up rotation (-90 degrees about X): +Z becomes +Y, +Y becomes -Z.
 Z_UP_TO_Y_UP = np.array([[1.0, 0, 0, 0], [0, 0, 1, 0], [0, -1, 0, 0], [0, 0, 0, 1]])
 
-UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
+#: Metres per unit, for each :data:`pets_usd.core.config.Units` name (in that order).
+UNIT_SCALES: dict[Units, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 
 
 def cv_points_to_gl(points: np.ndarray) -> np.ndarray:
@@ -39,7 +45,7 @@ def cv_rigid_to_gl(pose: np.ndarray) -> np.ndarray:
     return CV_TO_GL @ np.asarray(pose, dtype=np.float64) @ CV_TO_GL
 
 
-def up_axis_matrix(up: str) -> np.ndarray:
+def up_axis_matrix(up: UpAxis) -> np.ndarray:
     """[4, 4] rotation taking a source whose up is ``up`` ("y", "z", "-y", "-z") to Y-up.
 
     ``-y`` is a half-turn about X (y and z negated: OpenCV-style object spaces).
@@ -51,23 +57,26 @@ def up_axis_matrix(up: str) -> np.ndarray:
         [0.0, 1.0, 0.0]
     """
     up = up.lower().lstrip("+")
+    check_choice("up", up, UpAxis)
     if up == "y":
         return np.eye(4)
     if up == "z":
         return Z_UP_TO_Y_UP.copy()
     if up == "-y":
         return CV_TO_GL.copy()
-    if up == "-z":
-        return CV_TO_GL @ Z_UP_TO_Y_UP
-    raise ValueError(f"up axis must be 'y', 'z', '-y' or '-z', not {up!r}")
+    return CV_TO_GL @ Z_UP_TO_Y_UP
 
 
-def unit_scale(units: str) -> float:
-    """Metres per source unit for a unit name (m, cm, mm, in, ft)."""
-    try:
-        return UNIT_SCALES[units.lower()]
-    except KeyError:
-        raise ValueError(f"unknown units {units!r}; expected one of {sorted(UNIT_SCALES)}") from None
+def unit_scale(units: Units) -> float:
+    """Metres per source unit for a unit name (m, cm, mm, in, ft).
+
+    Example:
+        >>> unit_scale("cm"), tuple(UNIT_SCALES) == choices(Units)
+        (0.01, True)
+    """
+    units = units.lower()
+    check_choice("units", units, Units)
+    return UNIT_SCALES[units]
 
 
 def rigid_scale_translation(pose: np.ndarray, scale: float) -> np.ndarray:

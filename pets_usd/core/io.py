@@ -10,7 +10,7 @@ import contextlib
 import os
 import tempfile
 from pathlib import Path
-from typing import Iterator
+from typing import Iterable, Iterator
 
 from pets_usd.core.errors import OutputExistsError
 
@@ -97,3 +97,42 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, force: bool = False
 def atomic_write_text(path: str | os.PathLike, text: str, force: bool = False) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     return atomic_write_bytes(path, text.encode("utf-8"), force)
+
+
+@contextlib.contextmanager
+def rollback_on_error(folders: Iterable[str | os.PathLike] = ()) -> Iterator[list[Path]]:
+    """Remove a writer's finished outputs when a later step fails: all outputs or none.
+
+    Yields a list; append each file as soon as it is written. When the block raises
+    (any exception, a Ctrl-C too) every listed file is deleted, then each of ``folders``
+    that is left empty, and the exception propagates. On success nothing is touched.
+
+    Example:
+        >>> import tempfile, pathlib
+        >>> d = pathlib.Path(tempfile.mkdtemp())
+        >>> try:
+        ...     with rollback_on_error([d / "tex"]) as written:
+        ...         (d / "tex").mkdir()
+        ...         written.append(atomic_write_text(d / "tex" / "a.png", "png"))
+        ...         written.append(atomic_write_text(d / "b.usda", "#usda 1.0"))
+        ...         raise OSError("disk full")
+        ... except OSError:
+        ...     pass
+        >>> sorted(p.name for p in d.iterdir())
+        []
+    """
+    written: list[Path] = []
+    try:
+        yield written
+    except BaseException:
+        for path in reversed(written):
+            Path(path).unlink(missing_ok=True)
+        for folder in folders:
+            folder = Path(folder)
+            if folder.is_dir() and not any(folder.iterdir()):
+                folder.rmdir()
+        raise
+
+
+__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "check_writable", "remove_stale_temporaries",
+           "rollback_on_error"]

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pets_usd.core.errors import InputError, PetsError
-from pets_usd.core.io import check_writable
+from pets_usd.core.errors import ConfigError, InputError, PetsError
+from pets_usd.core.io import check_writable, rollback_on_error
 from pets_usd.core.motion import Motion, resample
 from pets_usd.usd.stage import StageFrame
 
@@ -60,6 +60,7 @@ class GenerateResult:
     start: np.ndarray  # canonical start pose [4, 4]
     timings: dict[str, float] = field(default_factory=dict)
     scene_from_cache: bool = False
+    plan: object = None  # pets_usd.generate.goals.ShotPlan: affordances, resolved goals, the planner's log
 
 
 def model_id(model) -> str:
@@ -88,9 +89,9 @@ def parse_start(text: str) -> tuple[np.ndarray, float]:
     try:
         parts = [float(v) for v in text.split(",")]
     except ValueError:
-        raise PetsError(f"--start {text!r}: expected X,Y,Z[,YAW] numbers") from None
+        raise ConfigError("start", repr(text), "X,Y,Z[,YAW] numbers") from None
     if len(parts) not in (3, 4) or not np.isfinite(parts).all():
-        raise PetsError(f"--start {text!r}: expected X,Y,Z[,YAW] numbers")
+        raise ConfigError("start", repr(text), "X,Y,Z[,YAW] numbers")
     return np.array(parts[:3]), np.radians(parts[3]) if len(parts) == 4 else 0.0
 
 
@@ -111,12 +112,25 @@ def _format_stage_point(p_canonical: np.ndarray, frame: StageFrame) -> str:
 
 
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
-                   progress: bool = False, timings: dict | None = None, query=None) -> list[Motion]:
+                   progress: bool = False, timings: dict | None = None, query=None, goals=None) -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
-    ``timings`` (if given) accumulates seconds spent in ``"sampling"`` (scene conditions) and ``"model"``.
-    ``query`` (a :class:`pets_usd.generate.scene_query.SceneQuery`) turns on the ground-contact clean-up of
-    each clip before the next one starts from its last frame.
+    Each clip after the first is conditioned on the motion so far (the model's root history and
+    the articulation's last step, where the checkpoint uses them), so seams do not stop and start.
+
+    Args:
+        model: a :class:`pets_usd.model.MotionModel`.
+        scene: the scene (:class:`pets_usd.usd.scene.SceneMesh`, canonical frame).
+        template: the pet (:class:`pets_usd.core.species.template.CatTemplate`).
+        start: canonical start pose [4, 4] on a support surface.
+        num_frames, samples, seed: frames per motion, how many motions, the seed.
+        progress: a progress bar (callers pass True only on a terminal).
+        timings: accumulates seconds spent in ``"sampling"`` (scene conditions) and ``"model"``.
+        query: a :class:`pets_usd.generate.scene_query.SceneQuery`; turns on the ground-contact
+            clean-up of each clip before the next one starts from its last frame.
+        goals: ``goals(sample, clip, pose) -> None | goal | (goal, behaviour id)``: the canonical
+            world position [3] the clip starting at root ``pose`` [4, 4] should reach (and the
+            behaviour id of :data:`pets_usd.core.motion.BEHAVIOURS` wanted there); None = no goal.
     """
     from pets_usd.generate.contact import ground_root_heights, plant_paws
 
@@ -125,12 +139,14 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     timings.setdefault("model", 0.0)
     import torch
 
-    from pets_usd.data.conditions import ConditionConfig, build_conditions
+    from pets_usd.data.conditions import ConditionConfig, build_conditions, from_body_units
 
     cfg = model.cfg
     steps = cfg.num_steps
     clips = max(1, int(np.ceil((num_frames - 1) / steps)))
-    cond_cfg = ConditionConfig(n_bg=cfg.num_bg_points, n_limb=cfg.num_limb_points)
+    cond_cfg = ConditionConfig(n_bg=cfg.num_bg_points, n_limb=cfg.num_limb_points, body_units=cfg.body_units,
+                               history_frames=cfg.history_frames)
+    keys = ["p_bg", "p_limb", "d_fg", "g0"] + (["hist"] if cfg.history_frames else []) + (["goal", "goal_mask"] if cfg.use_goal else [])
     motions = []
     bar = None
     if progress:
@@ -142,17 +158,26 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
         pose, a0 = standing_start(template.skeleton, start)
         a0 = a0.astype(np.float32)
+        a_prev = a0
         roots, arts = [pose[None]], [a0[None].astype(np.float64)]
-        for _ in range(clips):
+        for c in range(clips):
             t0 = time.perf_counter()
-            cond = build_conditions(scene, pose, template, cond_cfg, rng)
+            goal = goals(s, c, pose) if goals is not None else None
+            goal, label = goal if isinstance(goal, tuple) else (goal, 0)
+            past = np.concatenate(roots)[:-1][-max(cfg.history_frames, 1):]
+            cond = build_conditions(scene, pose, template, cond_cfg, rng, past=past, goal=goal, goal_label=label)
             t1 = time.perf_counter()
-            inputs = {k: torch.from_numpy(np.asarray(cond[k], dtype=np.float32)) for k in ("p_bg", "p_limb", "d_fg", "g0")}
+            inputs = {k: torch.from_numpy(np.asarray(cond[k], dtype=np.float32)) for k in keys}
             inputs["a0"] = torch.from_numpy(a0)
+            if cfg.history_frames:
+                inputs["a_prev"] = torch.from_numpy(a_prev)
+            if cfg.use_goal:
+                inputs["goal_label"] = torch.tensor(cond["goal_label"])
             g, a = model.sample(inputs, 1, gen)
             timings["sampling"] += t1 - t0
             timings["model"] += time.perf_counter() - t1
-            world = np.stack([_orthonormal(m) for m in cond["start_frame"] @ g[0].double().numpy()])
+            local = from_body_units(g[0].double().numpy(), cond["body_scale"])
+            world = np.stack([_orthonormal(m) for m in cond["start_frame"] @ local])
             art = a[0].double().numpy()
             if query is not None:
                 world = ground_root_heights(world, art, cfg.fps, template.skeleton, query)
@@ -160,7 +185,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             roots.append(world[1:])
             arts.append(art[1:])
             pose = _orthonormal(world[-1])
-            a0 = a[0, -1].float().numpy()
+            a0, a_prev = a[0, -1].float().numpy(), a[0, -2].float().numpy()
             if bar:
                 bar.update(1)
         root = np.concatenate(roots)[:num_frames]
@@ -176,14 +201,14 @@ def standing_start(skeleton, start_pose: np.ndarray) -> tuple[np.ndarray, np.nda
 
     Clips in the training corpus start standing with the body lowered by the synth's standing
     crouch and the legs bent to keep the paws flat on the surface; starting the same way keeps
-    generation inside the training distribution.
+    generation inside the training distribution. The pet stands on its own legs
+    (:func:`pets_usd.core.kinematics.legs.standing_pose`): its paws on the surface under its rest
+    wrists and ankles, its body lowered by the template's crouch scaled by its own legs.
     """
-    from pets_usd.core.kinematics.legs import STAND_CROUCH, leg_chains, rest_ground_points, solve_legs
+    from pets_usd.core.kinematics.legs import leg_chains, solve_legs, standing_pose
 
     legs = leg_chains(skeleton)
-    ground = rest_ground_points(skeleton, legs) @ start_pose[:3, :3].T + start_pose[:3, 3]
-    root = start_pose.copy()
-    root[1, 3] -= STAND_CROUCH * skeleton.body_scale
+    root, ground = standing_pose(skeleton, start_pose)
     paw_rot = np.repeat(start_pose[None, None, :3, :3], len(legs), 1)
     so3 = solve_legs(skeleton, legs, root[None], np.zeros((1, skeleton.num_joints, 3)), ground[None], paw_rot)
     return root, so3[0]
@@ -207,6 +232,8 @@ def generate(
     force: bool = False,
     progress: bool = False,
     model=None,
+    direction=None,
+    wander: bool = True,
 ) -> GenerateResult:
     """Generate ``config.samples`` motions of ``pet`` on ``scene`` and write a shot with their layers.
 
@@ -219,9 +246,12 @@ def generate(
         auto_start: pick a supported start spot (seeded) instead of ``start``.
         force: overwrite existing outputs.
         model: an already loaded model (default: load ``config.checkpoint``).
+        direction: a :class:`pets_usd.generate.direction.Direction` (goals, goal prims, behaviours,
+            waits); its beats are authored under ``/Shot/Goals``. None: wander (when ``wander``).
+        wander: without a direction, the pet picks seeded reachable goals and explores.
 
     Raises:
-        InputError / PetsError: bad scene, pet, start or checkpoint; nothing is written then.
+        InputError / PetsError: bad scene, pet, start, goal or checkpoint; nothing is written then.
     """
     from pets_usd.generate.scene_query import SceneQuery
     from pets_usd.usd.animation import write_animation
@@ -233,6 +263,11 @@ def generate(
 
     if config.samples < 1 or not config.seconds > 0:
         raise PetsError("need at least one sample and a positive length")
+    from pets_usd.generate.limits import check_request, checkpoint_fps
+
+    fps_model = model.cfg.fps if model is not None else checkpoint_fps(config.checkpoint)
+    if fps_model:  # refused at once, before anything is read (LimitError: the limit and an estimate)
+        check_request(config.samples, config.seconds, fps_model)
     if start is None and not auto_start:
         raise PetsError("give a start (X,Y,Z[,YAW]) or ask for an automatic start")
     output = Path(output)
@@ -276,26 +311,31 @@ def generate(
     model = model or load_generator_model(config.checkpoint)
     timings["model_load"] = time.perf_counter() - t0
     fps_scene = stage.GetTimeCodesPerSecond() if stage.HasAuthoredMetadata("timeCodesPerSecond") else model.cfg.fps
+    check_request(config.samples, config.seconds, max(fps_scene, model.cfg.fps))  # the layers hold scene-rate frames
     num_frames = int(round(config.seconds * model.cfg.fps)) + 1
+    t0 = time.perf_counter()
+    from pets_usd.generate.goals import plan_shot
+    from pets_usd.usd.scene_cache import stage_key
+
+    plan = plan_shot(stage, str(scene), query, template.skeleton, start_pose, direction, frame,
+                     model.cfg.num_steps / model.cfg.fps, config.seed, wander,
+                     stage_key(stage, config.time, ()) if config.use_cache else None, config.time)
+    timings["affordances"] = time.perf_counter() - t0
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
-                             progress, timings, query if config.contact_cleanup else None)
+                             progress, timings, query if config.contact_cleanup else None, goals=plan.planner)
     motions = [resample(m, fps_scene) for m in motions]
 
     t0 = time.perf_counter()
-    written: list[Path] = []
     mid = model_id(model)
-    try:
+    with rollback_on_error() as written:
         for (name, path), motion in zip(anim_paths.items(), motions):
             prov = Provenance(model_id=mid, seed=config.seed, source=relative_asset_path(scene, path), start_pose=start_pose)
             written.append(write_animation(motion, path, template.skeleton, frame=frame, provenance=prov, force=force))
         end = float(motions[0].num_frames - 1)
-        written.append(write_shot(output, scene, pet, anim_paths, frame, fps_scene, 0.0, end, force=force))
-    except BaseException:
-        for p in written:
-            p.unlink(missing_ok=True)
-        raise
+        written.append(write_shot(output, scene, pet, anim_paths, frame, fps_scene, 0.0, end, force=force,
+                                  goals=plan.shot_goals))
     timings["authoring"] = time.perf_counter() - t0
-    return GenerateResult(output, anim_paths, dict(zip(anim_paths, motions)), start_pose, timings, from_cache)
+    return GenerateResult(output, anim_paths, dict(zip(anim_paths, motions)), start_pose, timings, from_cache, plan)
 
 
 def _yaw(angle: float) -> np.ndarray:

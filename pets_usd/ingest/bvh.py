@@ -25,10 +25,15 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
+from pets_usd.core.config import StageUpAxis, Units, check_choice, check_positive
 from pets_usd.core.errors import InputError
+
+#: A BVH file's units: a known unit, or ``"auto"`` (centimetres when the skeleton spans over 5 units).
+BvhUnits = Literal["auto", Units]
 
 _ROT = {"xrotation": 0, "yrotation": 1, "zrotation": 2}
 _POS = {"xposition": 0, "yposition": 1, "zposition": 2}
@@ -462,19 +467,33 @@ def load_joint_map(path: str | os.PathLike, clip: BvhClip, target_names: list[st
 
 @dataclass
 class RetargetConfig:
-    """How a BVH clip drives the quad template.
+    """How a BVH clip drives the quad template; checked on construction.
 
     Attributes:
-        up: source up axis ("y" or "z").
-        units: source units, or "auto".
-        joint_map: quad joint (or "root") -> BVH joint; None = :func:`default_joint_map`.
-        scale: metres per source metre applied to the root path; None = hind-leg length ratio.
+        up: source up axis, ``"y"`` or ``"z"``.
+        units: source units (``"m"``, ``"cm"``, ...), or ``"auto"`` (:func:`resolve_units`).
+        joint_map: quad joint (or ``"root"``) -> BVH joint; None = :func:`default_joint_map`.
+        scale: metres per source metre applied to the root path (positive); None = hind-leg length ratio.
+
+    Raises:
+        ConfigError: a field outside its choices or range (the error names the field).
+
+    Example:
+        >>> RetargetConfig(units="furlong")
+        Traceback (most recent call last):
+            ...
+        pets_usd.core.errors.ConfigError: units 'furlong': expected one of auto, m, cm, mm, in, ft
     """
 
-    up: str = "y"
-    units: str = "auto"
+    up: StageUpAxis = "y"
+    units: BvhUnits = "auto"
     joint_map: dict[str, str] | None = None
     scale: float | None = None
+
+    def __post_init__(self) -> None:
+        check_choice("up", self.up, StageUpAxis)
+        check_choice("units", self.units, BvhUnits)
+        check_positive("scale", self.scale, optional=True)
 
 
 def _first_child_point(clip: BvhClip, j: int, rest_world: np.ndarray) -> np.ndarray | None:
@@ -632,11 +651,13 @@ def import_bvh(path: str | os.PathLike, out: str | os.PathLike, up: str = "y", u
     """
     from pets_usd.core.io import check_writable
 
+    check_choice("up", up, StageUpAxis)
+    check_choice("units", units, BvhUnits)
     check_writable(out, force)
     clip = parse_bvh(path)
     if retarget_to is None:
         if joint_map is not None:
-            raise InputError(joint_map, "a joint map needs --retarget-to")
+            raise InputError(joint_map, "a joint map needs a cat asset to retarget to")
         return write_bvh_skeleton(clip, out, up=up, units=units, force=force), None
     from pets_usd.usd.animation import write_animation
     from pets_usd.usd.asset import open_stage, read_cat_asset
@@ -652,7 +673,7 @@ def import_bvh(path: str | os.PathLike, out: str | os.PathLike, up: str = "y", u
         needed = [k for k in ("root", "L_hip", "L_knee", "R_hip", "R_knee") if k not in jmap]
         if needed:
             raise InputError(path, "the default joint map found no BVH joint for " + ", ".join(needed)
-                             + " (pass --map MAP.json)")
+                             + " (give an explicit joint map)")
     motion, jmap = retarget_to_quad(clip, skeleton, RetargetConfig(up=up, units=units, joint_map=jmap))
     root_prim = stage.GetDefaultPrim()
     prim_name = root_prim.GetName() if root_prim else "Cat"

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pets_usd.core.config import UpAxis, Units, check_at_least, check_choice, check_positive
 from pets_usd.core.errors import InputError
 
 FRAME_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf", ".xyz", ".npy")
@@ -35,19 +36,32 @@ FRAME_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf", ".xyz", ".npy")
 
 @dataclass
 class FitConfig:
-    """Options of :func:`fit_motion`.
+    """Options of :func:`fit_motion`; checked on construction.
 
     Attributes:
-        fps: frame rate of the output motion.
-        model_points: template vertices used (random subset, fixed seed).
-        data_points: points per frame used (random subset).
-        keyframe_step: every k-th frame is a keyframe of the coarse stage.
-        steps_root, steps_coarse, steps_fine: Adam iterations per stage.
-        lr: Adam learning rate.
-        w_smooth, w_limit, w_rest: weights of the priors.
-        joint_limit: radians of free rotation per joint before the limit prior acts.
+        fps: frame rate of the output motion (positive).
+        model_points: template vertices used (random subset, fixed seed; at least 1).
+        data_points: points per frame used (random subset; at least 1).
+        keyframe_step: every k-th frame is a keyframe of the coarse stage (at least 1).
+        steps_root: Adam iterations of the root-only stage (at least 1).
+        steps_coarse: Adam iterations of the keyframe stage (at least 1).
+        steps_fine: Adam iterations of the every-frame stage (at least 1).
+        lr: Adam learning rate (positive).
+        w_smooth: weight of the temporal smoothness prior (at least 0).
+        w_limit: weight of the joint-limit prior (at least 0).
+        w_rest: weight of the pull to the rest pose (at least 0).
+        joint_limit: radians of free rotation per joint before the limit prior acts (positive).
         fit_bone_lengths: also fit per-bone length scales (symmetric pairs shared).
         seed: subsampling seed.
+
+    Raises:
+        ConfigError: a field outside its range (the error names the field).
+
+    Example:
+        >>> FitConfig(steps_fine=0)
+        Traceback (most recent call last):
+            ...
+        pets_usd.core.errors.ConfigError: steps_fine 0: expected at least 1
     """
 
     fps: float = 30.0
@@ -64,6 +78,14 @@ class FitConfig:
     joint_limit: float = 1.6
     fit_bone_lengths: bool = False
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("fps", "lr", "joint_limit"):
+            check_positive(name, getattr(self, name))
+        for name in ("model_points", "data_points", "keyframe_step", "steps_root", "steps_coarse", "steps_fine"):
+            check_at_least(name, getattr(self, name), 1)
+        for name in ("w_smooth", "w_limit", "w_rest"):
+            check_at_least(name, getattr(self, name), 0)
 
 
 @dataclass
@@ -127,13 +149,20 @@ def load_frame_points(path: Path) -> np.ndarray:
     return pts
 
 
-def load_frames(source: str | os.PathLike, up: str = "y", units: str = "m", scale: float | None = None) -> list[np.ndarray]:
+def load_frames(source: str | os.PathLike, up: UpAxis = "y", units: Units = "m", scale: float | None = None) -> list[np.ndarray]:
     """Per-frame points [N_t, 3] in the canonical frame (Y-up, metres).
 
     ``scale`` (metres per file unit, e.g. a Lab4D import's world scale) overrides ``units``.
+
+    Raises:
+        ConfigError: ``up``, ``units`` or ``scale`` is not a valid choice or positive number.
+        InputError: no frame files, or one that cannot be read.
     """
     from pets_usd.core.axes import unit_scale, up_axis_matrix
 
+    check_choice("up", up, UpAxis)
+    check_choice("units", units, Units)
+    check_positive("scale", scale, optional=True)
     r = up_axis_matrix(up)[:3, :3] * (scale if scale is not None else unit_scale(units))
     return [load_frame_points(p) @ r.T for p in frame_paths(source)]
 

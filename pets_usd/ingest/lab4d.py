@@ -50,12 +50,14 @@ import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
-from pets_usd.core.species.quad import CAT_BODY_LENGTH
-from pets_usd.core.errors import InputError, PetsError
 from pets_usd.core.axes import CV_TO_GL, is_rigid
+from pets_usd.core.config import Skinning, check_choice, check_positive, check_range
+from pets_usd.core.errors import InputError
+from pets_usd.core.species.quad import CAT_BODY_LENGTH
 
 log = logging.getLogger(__name__)
 
@@ -480,27 +482,49 @@ def read_skeleton_drawing(path: Path, num_joints: int) -> np.ndarray | None:
 # ------------------------------------------------------------------------------ import
 
 
+#: Axes of a Lab4D space: ``cv`` = OpenCV-like (y down), ``gl`` = OpenGL/USD (y up).
+Lab4DAxes = Literal["cv", "gl"]
+
+
 @dataclass
 class Lab4DImportConfig:
-    """Options of :func:`import_lab4d`.
+    """Options of :func:`import_lab4d`; checked on construction.
 
     Attributes:
-        fps: frames per second of the export (Lab4D does not store it).
-        body_length: nose-to-tail-base metres used for the scale when no world scale is known.
-        world_scale: metres per export unit; overrides camera.json's ``bg_scale`` and ``body_length``.
+        fps: frames per second of the export (Lab4D does not store it; positive).
+        body_length: nose-to-tail-base metres used for the scale when no world scale is known (positive).
+        world_scale: metres per export unit (positive); overrides camera.json's ``bg_scale`` and ``body_length``.
         object_axes: ``"cv"`` (y down, head -z: Lab4D's object space) or ``"gl"`` (+y up, head +z).
         world_axes: axes of the scene / field2world world: ``"cv"`` (y down) or ``"gl"`` (y up).
-        skinning: ``"dqs"`` or ``"lbs"`` for the asset.
-        top_k: influences per vertex.
+        skinning: the asset's skinning method, ``"dqs"`` or ``"lbs"``.
+        top_k: influences per vertex (1 to 8).
+
+    Raises:
+        ConfigError: a field outside its choices or range (the error names the field).
+
+    Example:
+        >>> Lab4DImportConfig(world_axes="up")
+        Traceback (most recent call last):
+            ...
+        pets_usd.core.errors.ConfigError: world_axes 'up': expected one of cv, gl
     """
 
     fps: float = 30.0
     body_length: float = CAT_BODY_LENGTH
     world_scale: float | None = None
-    object_axes: str = "cv"
-    world_axes: str = "cv"
-    skinning: str = "dqs"
+    object_axes: Lab4DAxes = "cv"
+    world_axes: Lab4DAxes = "cv"
+    skinning: Skinning = "dqs"
     top_k: int = 4
+
+    def __post_init__(self) -> None:
+        check_positive("fps", self.fps)
+        check_positive("body_length", self.body_length)
+        check_positive("world_scale", self.world_scale, optional=True)
+        check_choice("object_axes", self.object_axes, Lab4DAxes)
+        check_choice("world_axes", self.world_axes, Lab4DAxes)
+        check_choice("skinning", self.skinning, Skinning)
+        check_range("top_k", self.top_k, 1, 8)
 
 
 @dataclass
@@ -534,12 +558,9 @@ class Lab4DImport:
     drawing_error: float | None = None
 
 
-def _axes(name: str, what: str) -> np.ndarray:
-    if name == "gl":
-        return np.eye(4)
-    if name == "cv":
-        return CV_TO_GL.copy()
-    raise PetsError(f"{what} must be 'gl' or 'cv', not {name!r}")
+def _axes(name: Lab4DAxes, what: str) -> np.ndarray:
+    check_choice(what, name, Lab4DAxes)
+    return np.eye(4) if name == "gl" else CV_TO_GL.copy()
 
 
 def object_to_world_export(exp: Lab4DExport) -> np.ndarray:
@@ -568,8 +589,8 @@ def convert_export(exp: Lab4DExport, config: Lab4DImportConfig | None = None, pr
 
     parents = np.array(QUAD_PARENTS)
     rest_obj, resid = recover_rest_joints(exp.t_articulation, exp.joint_so3, parents, str(exp.root))
-    a_obj = _axes(config.object_axes, "object axes")
-    a_world = _axes("cv" if exp.field2cam_bg is None else config.world_axes, "world axes")
+    a_obj = _axes(config.object_axes, "object_axes")
+    a_world = _axes("cv" if exp.field2cam_bg is None else config.world_axes, "world_axes")
     rest_axes = rest_obj @ a_obj[:3, :3].T
     raw = quad_from_rest(rest_axes)
     raw_len = raw.body_length
@@ -712,8 +733,8 @@ def import_lab4d(export_dir: str | os.PathLike, out_dir: str | os.PathLike, conf
     """
     from tqdm import tqdm
 
+    from pets_usd.core.io import check_writable, rollback_on_error
     from pets_usd.ingest.meshes import load_mesh_file, write_scene_layer
-    from pets_usd.core.io import check_writable
     from pets_usd.usd.animation import write_animation
     from pets_usd.usd.asset import write_cat_asset
     from pets_usd.usd.schema import Provenance
@@ -749,36 +770,29 @@ def import_lab4d(export_dir: str | os.PathLike, out_dir: str | os.PathLike, conf
             if sm.normals is not None:
                 sm.normals = sm.normals @ (m[:3, :3] / result.metres_per_unit).T
     out_dir.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
+    tex = out_dir / "scene_textures"  # write_scene_layer's textures for scene.usda
     try:
-        written.append(write_cat_asset(result.template, paths["cat"], skinning=config.skinning, force=force,
-                                       source=f"lab4d:{exp.layout}:{exp.root.name}"))
-        steps.update()
-        prov = Provenance(model_id="lab4d-import", source=str(exp.root.name))
-        written.append(write_animation(result.motion, paths["anim"], result.template.skeleton, CANONICAL,
-                                       provenance=prov, force=force))
-        _record_frame_ids(paths["anim"], exp.frame_ids)
-        steps.update()
-        if scene_meshes is not None:
-            written.append(write_scene_layer(scene_meshes, paths["scene"], CANONICAL, force=force,
-                                             comment=f"Background of the Lab4D export {exp.root.name}"))
-        if result.camera is not None:
-            written.append(_write_camera(paths["camera"], result, config.fps, force))
-        steps.update()
-        written.append(write_shot(paths["shot"], paths.get("scene"), paths["cat"], {"lab4d": paths["anim"]},
-                                  CANONICAL, config.fps, 0, exp.num_frames - 1, force=force))
-        if "camera" in paths:
-            _add_camera_to_shot(paths["shot"], paths["camera"])
-        steps.update()
-    except BaseException:
-        for p in written:
-            p.unlink(missing_ok=True)
-        tex = out_dir / "scene_textures"
-        if "scene" in paths and tex.is_dir():
-            for f in tex.iterdir():
-                f.unlink()
-            tex.rmdir()
-        raise
+        with rollback_on_error([tex]) as written:
+            written.append(write_cat_asset(result.template, paths["cat"], skinning=config.skinning, force=force,
+                                           source=f"lab4d:{exp.layout}:{exp.root.name}"))
+            steps.update()
+            prov = Provenance(model_id="lab4d-import", source=str(exp.root.name))
+            written.append(write_animation(result.motion, paths["anim"], result.template.skeleton, CANONICAL,
+                                           provenance=prov, force=force))
+            _record_frame_ids(paths["anim"], exp.frame_ids)
+            steps.update()
+            if scene_meshes is not None:
+                written.append(write_scene_layer(scene_meshes, paths["scene"], CANONICAL, force=force,
+                                                 comment=f"Background of the Lab4D export {exp.root.name}"))
+                written.extend(tex.iterdir() if tex.is_dir() else ())
+            if result.camera is not None:
+                written.append(_write_camera(paths["camera"], result, config.fps, force))
+            steps.update()
+            written.append(write_shot(paths["shot"], paths.get("scene"), paths["cat"], {"lab4d": paths["anim"]},
+                                      CANONICAL, config.fps, 0, exp.num_frames - 1, force=force))
+            if "camera" in paths:
+                _add_camera_to_shot(paths["shot"], paths["camera"])
+            steps.update()
     finally:
         steps.close()
     if result.rest_residual > 1e-3 * result.template.skeleton.body_length / result.metres_per_unit:

@@ -52,7 +52,7 @@ class MaterialInfo:
 
 
 @dataclass
-class SceneMesh:
+class ImportedMesh:
     """One triangle mesh in the file's axes and units.
 
     Attributes:
@@ -109,7 +109,7 @@ def _material_from_trimesh(visual, name: str) -> MaterialInfo | None:
     return info
 
 
-def load_mesh_file(path: str | os.PathLike) -> list[SceneMesh]:
+def load_mesh_file(path: str | os.PathLike) -> list[ImportedMesh]:
     """Read every triangle mesh of an OBJ/PLY/GLB/glTF/STL file, node transforms baked.
 
     Raises:
@@ -131,7 +131,7 @@ def load_mesh_file(path: str | os.PathLike) -> list[SceneMesh]:
         loaded = trimesh.load(str(path), force="scene", process=False, maintain_order=True)
     except Exception as exc:  # trimesh raises many types on malformed files
         raise InputError(path, f"cannot read mesh ({type(exc).__name__}: {exc})".splitlines()[0]) from None
-    out: list[SceneMesh] = []
+    out: list[ImportedMesh] = []
     for node in loaded.graph.nodes_geometry:
         transform, geom_name = loaded.graph[node]
         geom = loaded.geometry[geom_name]
@@ -166,9 +166,9 @@ def load_mesh_file(path: str | os.PathLike) -> list[SceneMesh]:
             material = None
             colors = None
             fc = np.asarray(visual.face_colors, dtype=np.float64) / 255.0
-            out.append(SceneMesh(str(geom_name), points, faces, normals, None, None, None, {"face_colors": fc}))
+            out.append(ImportedMesh(str(geom_name), points, faces, normals, None, None, None, {"face_colors": fc}))
             continue
-        out.append(SceneMesh(str(geom_name), points, faces, normals, uvs, colors, material))
+        out.append(ImportedMesh(str(geom_name), points, faces, normals, uvs, colors, material))
     if not out:
         raise InputError(path, "holds no triangle mesh")
     return out
@@ -217,7 +217,7 @@ def _preview_material(stage, material_path: str):
     return mat, surf
 
 
-def author_meshes(stage, root_path: str, meshes: list[SceneMesh], texture_dir: Path | None = None,
+def author_meshes(stage, root_path: str, meshes: list[ImportedMesh], texture_dir: Path | None = None,
                   texture_ref_dir: str = ".", force: bool = False) -> list[Path]:
     """Author ``meshes`` under ``root_path`` (``Geom`` and ``Looks`` children) on ``stage``.
 
@@ -309,7 +309,7 @@ def author_meshes(stage, root_path: str, meshes: list[SceneMesh], texture_dir: P
     return written
 
 
-def write_scene_layer(meshes: list[SceneMesh], path: str | os.PathLike, frame=None, prim_name: str = "Scene",
+def write_scene_layer(meshes: list[ImportedMesh], path: str | os.PathLike, frame=None, prim_name: str = "Scene",
                       force: bool = False, comment: str | None = None) -> Path:
     """Write ``meshes`` as a static scene layer at ``path``.
 
@@ -325,7 +325,7 @@ def write_scene_layer(meshes: list[SceneMesh], path: str | os.PathLike, frame=No
     """
     from pxr import Kind, Usd
 
-    from pets_usd.core.io import check_writable
+    from pets_usd.core.io import check_writable, rollback_on_error
     from pets_usd.usd.stage import CANONICAL, new_stage, save_stage, set_stage_metadata
 
     path = Path(path)
@@ -334,18 +334,11 @@ def write_scene_layer(meshes: list[SceneMesh], path: str | os.PathLike, frame=No
     stage = new_stage()
     root = f"/{prim_name}"
     tex_dir = path.parent / f"{path.stem}_textures"
-    written: list[Path] = []
-    try:
-        written = author_meshes(stage, root, meshes, tex_dir, f"./{tex_dir.name}", force)
+    with rollback_on_error([tex_dir]) as written:
+        written.extend(author_meshes(stage, root, meshes, tex_dir, f"./{tex_dir.name}", force))
         Usd.ModelAPI(stage.GetPrimAtPath(root)).SetKind(Kind.Tokens.assembly)
         set_stage_metadata(stage, frame, default_prim=root, comment=comment)
         save_stage(stage, path, force)
-    except BaseException:
-        for w in written:
-            w.unlink(missing_ok=True)
-        if written and tex_dir.is_dir() and not any(tex_dir.iterdir()):
-            tex_dir.rmdir()
-        raise
     return path
 
 
@@ -364,8 +357,11 @@ def import_mesh(path: str | os.PathLike, out: str | os.PathLike, up: str = "y", 
         >>> import_mesh("sofa.obj", "sofa.usda", up="z", units="cm")   # doctest: +SKIP
     """
     from pets_usd.core.axes import unit_scale
+    from pets_usd.core.config import StageUpAxis, Units, check_choice
     from pets_usd.usd.stage import StageFrame
 
+    check_choice("up", up, StageUpAxis)
+    check_choice("units", units, Units)
     meshes = load_mesh_file(path)
     frame = StageFrame(up.upper(), unit_scale(units))
     return write_scene_layer(meshes, out, frame, force=force, comment=f"Imported from {Path(path).name} by pets-usd")

@@ -49,11 +49,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pets_usd.core.species.quad import CAT_BODY_LENGTH
-from pets_usd.core.errors import InputError, PetsError
+from pets_usd.core.config import Direction, Skinning, Units, UpAxis, check_choice, check_range
+from pets_usd.core.errors import ConfigError, InputError
+from pets_usd.core.species.quad import BODY_LENGTH_RANGE, CAT_BODY_LENGTH
 
-_AXES = {"+x": (0, 1.0), "-x": (0, -1.0), "+y": (1, 1.0), "-y": (1, -1.0), "+z": (2, 1.0), "-z": (2, -1.0),
-         "x": (0, 1.0), "y": (1, 1.0), "z": (2, 1.0)}
+_AXES = {"+x": (0, 1.0), "-x": (0, -1.0), "+y": (1, 1.0), "-y": (1, -1.0), "+z": (2, 1.0), "-z": (2, -1.0)}
 
 # Spine joints as fractions of the way from the tail base to the head joint (the template's).
 _SPINE_F = (0.37, 0.56, 0.78)
@@ -67,25 +67,51 @@ _TAIL_TIP = 0.5
 
 @dataclass
 class RigConfig:
-    """Options of :func:`fit_quad_skeleton` / :func:`rig_mesh`.
+    """Options of :func:`fit_quad_skeleton` / :func:`rig_mesh`; checked on construction.
 
     Attributes:
-        up: the mesh's up axis, ``"y"`` or ``"z"``.
-        forward: the direction the cat faces in the mesh's axes (``"+x"``, ``"-z"``, ...); None = auto.
+        up: the mesh's up axis: ``"y"``, ``"z"``, ``"-y"`` (Lab4D's y-down object space) or ``"-z"``.
+        forward: the direction the cat faces in the mesh's axes (``"+x"``, ``"-z"``, ...), not the up axis; None = found from the mesh.
         units: the mesh's units (``"m"``, ``"cm"``, ...) to keep its real size; None = scale to ``body_length``.
-        body_length: nose to tail base, metres, when ``units`` is None.
-        resolution: voxels along the body's length.
-        top_k: skin influences per vertex.
-        skinning: ``"dqs"`` or ``"lbs"``.
+        body_length: nose to tail base, metres, when ``units`` is None (0.05 to 5).
+        resolution: voxels along the body's length (24 to 400).
+        top_k: skin influences per vertex (1 to 8).
+        skinning: the asset's skinning method, ``"dqs"`` or ``"lbs"``.
+
+    Raises:
+        ConfigError: a field outside its choices or range (the error names the field).
+
+    Example:
+        >>> RigConfig(resolution=10)
+        Traceback (most recent call last):
+            ...
+        pets_usd.core.errors.ConfigError: resolution 10: expected 24 to 400
+        >>> RigConfig(up="z", forward="+z")
+        Traceback (most recent call last):
+            ...
+        pets_usd.core.errors.ConfigError: forward '+z': expected a direction other than the up axis
     """
 
-    up: str = "y"
-    forward: str | None = None
-    units: str | None = None
+    up: UpAxis = "y"
+    forward: Direction | None = None
+    units: Units | None = None
     body_length: float = CAT_BODY_LENGTH
     resolution: int = 80
     top_k: int = 4
-    skinning: str = "dqs"
+    skinning: Skinning = "dqs"
+
+    def __post_init__(self) -> None:
+        check_choice("up", self.up, UpAxis)
+        if self.forward is not None and self.forward.lower() in ("x", "y", "z"):
+            self.forward = "+" + self.forward.lower()
+        check_choice("forward", self.forward, Direction, optional=True)
+        if self.forward is not None and self.forward[-1] == self.up[-1]:
+            raise ConfigError("forward", repr(self.forward), "a direction other than the up axis")
+        check_choice("units", self.units, Units, optional=True)
+        check_range("body_length", self.body_length, *BODY_LENGTH_RANGE, "metres")
+        check_range("resolution", self.resolution, 24, 400)
+        check_range("top_k", self.top_k, 1, 8)
+        check_choice("skinning", self.skinning, Skinning)
 
 
 @dataclass
@@ -144,15 +170,11 @@ def _orientation(points: np.ndarray, up: str, forward: str | None, mesh_for_volu
     from pets_usd.core.axes import up_axis_matrix
 
     r_up = up_axis_matrix(up)[:3, :3]
-    if forward is not None:
-        if forward.lower() not in _AXES:
-            raise PetsError(f"--forward must be one of +x -x +y -y +z -z, not {forward!r}")
+    if forward is not None:  # a Direction other than the up axis (RigConfig checks both)
         axis, sign = _AXES[forward.lower()]
         f = np.zeros(3)
         f[axis] = sign
         f = r_up @ f
-        if abs(f[1]) > 0.9:
-            raise PetsError(f"--forward {forward} is the up axis")
         yaw = np.arctan2(f[0], f[2])
     else:
         p = mesh_for_volume @ r_up.T
@@ -480,9 +502,18 @@ def fit_quad_skeleton(points: np.ndarray, faces: np.ndarray, config: RigConfig |
         points: [V, 3] vertices in the file's axes and units.
         faces: [F, 3] triangles.
         config: orientation, scale and resolution.
+        source: the mesh's name in error messages.
 
     Returns:
-        (skeleton in canonical metres, [4, 4] source -> canonical similarity, legs_found, notes).
+        A 6-tuple ``(skeleton, similarity, legs_found, notes, grid, scale)``: the fitted
+        :class:`~pets_usd.core.species.quad.Skeleton` in canonical metres; the [4, 4]
+        source -> canonical similarity; whether four separate legs were found in the slices
+        (else they were placed by quadrants); notes for the user; the interior voxel grid
+        (in canonical axes before scaling, with its distance field); and the scale
+        (metres per unscaled canonical unit) that ``similarity`` and ``skeleton`` include.
+
+    Raises:
+        InputError: the mesh encloses no volume, or a leg is not found below the body.
     """
     import trimesh
 
@@ -516,7 +547,7 @@ def fit_quad_skeleton(points: np.ndarray, faces: np.ndarray, config: RigConfig |
         notes.append("four separate legs not found in the slices; legs placed by quadrants")
     for key in ("LF", "RF", "LH", "RH"):
         if len(legs.get(key, ())) < 2 or np.ptp(legs[key][:, 1]) < 1:
-            raise InputError(source, f"no {key} leg found below the body (is --up right?)")
+            raise InputError(source, f"no {key} leg found below the body (is the up axis right?)")
     mirror = np.array([-1.0, 1.0, 1.0])
     j_ground = int(np.argwhere(grid.inside)[:, 1].min())
     j = {}

@@ -27,3 +27,6 @@ layers), :mod:`surfaces` (what fits where), :mod:`gait` (stance/swing foot place
 (skinned-mesh contact and penetration), :mod:`clip` (one checked clip), :mod:`corpus`
 (the folder, in parallel), :mod:`report` (statistics and plot).
 """
+
+__all__ = ["assets", "behaviours", "checks", "clip", "corpus", "furniture", "gait", "planner", "report", "rooms",
+           "surfaces"]

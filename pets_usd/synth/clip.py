@@ -25,8 +25,8 @@ class ClipConfig:
     """Clip length and physical tolerances.
 
     Args:
-        fps: frames per second.
-        seconds: range of clip durations.
+        fps: frames per second (1 to 240).
+        seconds: range of clip durations, (shortest, longest) with 0 < shortest <= longest <= 120.
         floor_start: probability that a clip starts on the floor.
         contact_tol: metres a stance paw may be off its surface (checked on the probe).
         penetration_tol: metres any probed vertex may reach into furniture, walls or floor.
@@ -43,6 +43,15 @@ class ClipConfig:
     probe_stride: int = 12
     paw_stride: int = 3
     planner: PlannerConfig = PlannerConfig()
+
+    def __post_init__(self) -> None:
+        from pets_usd.core.config import check_range
+        from pets_usd.core.errors import ConfigError
+
+        check_range("fps", self.fps, 1, 240)
+        lo, hi = self.seconds
+        if not 0 < lo <= hi <= 120:
+            raise ConfigError("seconds", f"{lo:g}..{hi:g}", "0 < shortest <= longest <= 120")
 
 
 @dataclass

@@ -28,8 +28,8 @@ class CorpusConfig:
     """What to build.
 
     Args:
-        scenes: number of rooms.
-        clips_per_scene: clips per room.
+        scenes: number of rooms (at least 1).
+        clips_per_scene: clips per room (at least 1).
         seed: master seed.
         room: room drawing options.
         clip: clip options.
@@ -40,6 +40,12 @@ class CorpusConfig:
     seed: int = 0
     room: RoomConfig = field(default_factory=RoomConfig)
     clip: ClipConfig = field(default_factory=ClipConfig)
+
+    def __post_init__(self) -> None:
+        from pets_usd.core.config import check_at_least
+
+        check_at_least("scenes", self.scenes, 1)
+        check_at_least("clips_per_scene", self.clips_per_scene, 1)
 
 
 def scene_name(i: int) -> str:

@@ -17,13 +17,11 @@ from pathlib import Path
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
+from pets_usd.core.axes import rigid_scale_translation, up_axis_matrix
 from pets_usd.core.errors import InputError
 from pets_usd.core.io import atomic_path
 
 AUTHORING_TOOL = "pets-usd"
-
-# Y-up -> Z-up: +90 degrees about X maps +Y to +Z (and +Z to -Y).
-_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
 
 
 @dataclass(frozen=True)
@@ -62,8 +60,12 @@ class StageFrame:
         return cls(up if up in ("Y", "Z") else "Y", mpu if mpu > 0 else 0.01)
 
     def axis_matrix(self) -> np.ndarray:
-        """Rotation [4, 4] taking canonical (Y-up) axes to this stage's axes."""
-        return _Y_TO_Z.copy() if self.up_axis == "Z" else np.eye(4)
+        """Rotation [4, 4] taking canonical (Y-up) axes to this stage's axes.
+
+        The inverse (transpose) of :func:`pets_usd.core.axes.up_axis_matrix`, which takes
+        a source's up axis to canonical: the axis maths lives there, once.
+        """
+        return up_axis_matrix(self.up_axis.lower()).T.copy()
 
     def canonical_to_stage(self) -> np.ndarray:
         """Matrix [4, 4] (column-vector convention) from canonical metres to stage units."""
@@ -77,17 +79,14 @@ class StageFrame:
     def rigid_to_stage(self, pose: np.ndarray) -> np.ndarray:
         """Express canonical rigid poses [..., 4, 4] in stage axes and units (still rigid)."""
         c = self.axis_matrix()
-        out = c @ pose @ c.T
-        out = np.array(out, dtype=np.float64)
-        out[..., :3, 3] /= self.meters_per_unit
+        out = np.array(c @ pose @ c.T, dtype=np.float64)
+        out[..., :3, 3] /= self.meters_per_unit  # divided, not scaled by 1 / m: the same bits as the stage's units
         return out
 
     def rigid_to_canonical(self, pose: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`rigid_to_stage`."""
         c = self.axis_matrix()
-        out = np.array(pose, dtype=np.float64)
-        out[..., :3, 3] *= self.meters_per_unit
-        return c.T @ out @ c
+        return c.T @ rigid_scale_translation(pose, self.meters_per_unit) @ c
 
 
 CANONICAL = StageFrame("Y", 1.0)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 
 def add_parser(sub, name, help_text):
+    from pets_usd.cli.arguments import resolution
+
     p = sub.add_parser(name, help=help_text, description=(
         "Build the sample room and the default cat, generate motions with the shipped checkpoint from a start on "
         "the floor near the sofa, write the shot with its variants, render an MP4, a GIF and a contact sheet, and "
@@ -12,7 +14,7 @@ def add_parser(sub, name, help_text):
     p.add_argument("--samples", type=int, default=3, help="generated motions (default 3)")
     p.add_argument("--seconds", type=float, default=6.0, help="length of each motion (default 6 s)")
     p.add_argument("--seed", type=int, default=0, help="generation seed (default 0)")
-    p.add_argument("--res", default="320x240", metavar="WxH", help="preview size (default 320x240)")
+    p.add_argument("--res", type=resolution, default=(320, 240), metavar="WxH", help="preview size (default 320x240)")
     p.add_argument("--spp", type=int, default=8, help="samples per pixel (default 8)")
     p.add_argument("--no-render", action="store_true", help="write the USD layers only")
     p.add_argument("--checkpoint", metavar="CKPT", help="checkpoint (default: the shipped one)")
@@ -22,13 +24,9 @@ def add_parser(sub, name, help_text):
 
 
 def run(args) -> int:
-    from pets_usd.cli.main import CLIError
     from pets_usd.cli.demo import DemoConfig, run_demo
 
-    try:
-        w, h = (int(v) for v in args.res.lower().split("x"))
-    except ValueError:
-        raise CLIError(f"--res {args.res!r}: expected WxH, e.g. 320x240") from None
+    w, h = args.res
     cfg = DemoConfig(samples=args.samples, seconds=args.seconds, seed=args.seed, width=w, height=h, spp=args.spp,
                      render=not args.no_render, checkpoint=args.checkpoint)
     summary = run_demo(args.output, cfg, force=args.force, progress=not args.quiet)

@@ -35,7 +35,9 @@ def run(args) -> int:
     from pets_usd.model.train import open_clip_dataset
 
     if args.samples < 1:
-        raise InputError("--samples", "must be at least 1")
+        from pets_usd.cli.arguments import cli_error
+
+        raise cli_error("--samples", args.samples, "at least 1")
     model = load_default_model() if args.checkpoint == "default" else load_model(args.checkpoint)
     if not Path(args.data).is_dir():
         raise InputError(args.data, "corpus folder not found")

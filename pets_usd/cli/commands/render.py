@@ -10,28 +10,9 @@ DESCRIPTION = (
 )
 
 
-def _key_value(text: str) -> tuple[str, str]:
-    import argparse
-
-    key, sep, value = text.partition("=")
-    if not sep or not key or not value:
-        raise argparse.ArgumentTypeError(f"{text!r} is not KEY=VALUE")
-    return key, value
-
-
-def _resolution(text: str) -> tuple[int, int]:
-    import argparse
-
-    try:
-        w, h = (int(x) for x in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not WxH (e.g. 320x240)") from None
-    if w < 1 or h < 1 or w * h > 16384 * 16384:
-        raise argparse.ArgumentTypeError(f"{text!r}: width and height must be positive")
-    return w, h
-
-
 def add_parser(sub, name, help_text):
+    from pets_usd.cli.arguments import add_force, key_value, resolution
+
     p = sub.add_parser(name, help=help_text, description=DESCRIPTION)
     p.add_argument("stage", metavar="STAGE", help="USD layer to render (.usda, .usdc, .usdz)")
     p.add_argument("-o", "--output", required=True, metavar="OUT_DIR", help="output folder (png/, exr/, movie, contact sheet)")
@@ -41,7 +22,7 @@ def add_parser(sub, name, help_text):
     cam.add_argument("--auto-camera", action="store_true",
                      help="frame every SkelRoot's whole path over the frames from a three-quarter view "
                           "(the whole stage when it has no SkelRoot), keeping the scene around it")
-    p.add_argument("--res", type=_resolution, default=(320, 240), metavar="WxH", help="image size (default 320x240)")
+    p.add_argument("--res", type=resolution, default=(320, 240), metavar="WxH", help="image size (default 320x240)")
     p.add_argument("--spp", type=int, default=16, metavar="N", help="samples per pixel (default 16)")
     p.add_argument("--max-depth", type=int, default=4, metavar="N", help="path-tracer path length (default 4)")
     p.add_argument("--variant", choices=["auto", "llvm_ad_rgb", "scalar_rgb"], default="auto",
@@ -50,9 +31,9 @@ def add_parser(sub, name, help_text):
                    help="comma-separated outputs among exr,png,gif,mp4 (default png,mp4)")
     p.add_argument("--contact-sheet", action="store_true", help="also write a PNG grid of evenly spaced frames")
     p.add_argument("--contact-sheet-frames", type=int, default=12, metavar="N", help="frames on the contact sheet (default 12)")
-    p.add_argument("--variant-set", type=_key_value, action="append", default=[], metavar="NAME=VALUE",
+    p.add_argument("--variant-set", type=key_value, action="append", default=[], metavar="NAME=VALUE",
                    help="select VALUE in variant set NAME on every prim that has it (repeatable; the stage file is not edited)")
-    p.add_argument("--texture", type=_key_value, action="append", default=[], metavar="PRIM=PRESET",
+    p.add_argument("--texture", type=key_value, action="append", default=[], metavar="PRIM=PRESET",
                    help="bind a procedural texture preset to a Material or Mesh prim for this render (repeatable); presets: "
                         "orange_tabby, black, white, calico, grey_tabby, wood, fabric, carpet, tile")
     p.add_argument("--working-space", choices=["srgb", "acescg"], default="srgb",
@@ -60,13 +41,13 @@ def add_parser(sub, name, help_text):
     p.add_argument("--exposure", type=float, default=0.0, metavar="STOPS", help="display exposure for PNG/GIF/MP4 (EXR stays linear)")
     p.add_argument("--fps", type=float, metavar="FPS", help="movie frame rate (default: the stage's timeCodesPerSecond / STEP)")
     p.add_argument("--seed", type=int, default=0, help="sampler seed (same seed, identical images; default 0)")
-    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    add_force(p, "overwrite existing output files")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
 
 def run(args) -> int:
-    from pets_usd.cli.main import CLIError
+    from pets_usd.core.errors import CLIError
     from pets_usd.render import RenderSettings, render_stage
     from pets_usd.render.frames import parse_frame_range
 

@@ -11,6 +11,8 @@ state, and a validation log. Fixed seeds: the same command gives the same weight
 
 
 def add_parser(sub, name, help_text):
+    from pets_usd.cli.arguments import add_force
+
     p = sub.add_parser(name, help=help_text, description=DESCRIPTION)
     p.add_argument("--data", required=True, metavar="DIR", help="corpus folder with the training clips")
     p.add_argument("--val-data", metavar="DIR", help="separate corpus folder for validation (default: the corpus's "
@@ -25,7 +27,7 @@ def add_parser(sub, name, help_text):
     p.add_argument("--no-floating-loss", action="store_true", help="ablation: train without the floating loss L_CDD")
     p.add_argument("--no-dfg", action="store_true", help="ablation: train without the D_fg condition")
     p.add_argument("--threads", type=int, metavar="N", help="torch CPU threads per process")
-    p.add_argument("--force", action="store_true", help="overwrite an existing run in RUN_DIR")
+    add_force(p, "overwrite an existing run in RUN_DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -36,6 +38,7 @@ def run(args) -> int:
     import sys
     from pathlib import Path
 
+    from pets_usd.cli.arguments import flags_for
     from pets_usd.core.errors import InputError
     from pets_usd.model.config import ModelConfig
     from pets_usd.model.train import TrainConfig, open_clip_dataset, read_config_file, train
@@ -48,7 +51,8 @@ def run(args) -> int:
     else:
         model_cfg, train_cfg = (ModelConfig(), TrainConfig()) if not args.config else read_config_file(args.config)
     over = {k: v for k, v in (("steps", args.steps), ("seed", args.seed), ("batch_size", args.batch_size), ("num_threads", args.threads)) if v is not None}
-    train_cfg = dataclasses.replace(train_cfg, **over)
+    with flags_for({"num_threads": "--threads"}):
+        train_cfg = dataclasses.replace(train_cfg, **over)
     if args.no_floating_loss:
         model_cfg = dataclasses.replace(model_cfg, use_cdd=False)
     if args.no_dfg:

@@ -55,6 +55,8 @@ LAB4D_REST_JOINTS = np.array([
 ])
 
 CAT_BODY_LENGTH = 0.45  # metres, nose to tail base
+#: Nose-to-tail-base lengths (metres) a cat asset may be built or rigged at: a kitten's tenth to a tiger.
+BODY_LENGTH_RANGE = (0.05, 5.0)
 PAW_HEIGHT = 0.012  # metres: paw joint above the ground in the rest pose
 _SNOUT_FRACTION = 0.6  # nose = head joint + this fraction of the neck length, forward
 

@@ -66,6 +66,13 @@ def default_cat(body_length: float = CAT_BODY_LENGTH) -> CatTemplate:
     """The default cat: quad skeleton, SDF mesh (about 19k vertices), Gaussian-bone weights.
 
     Deterministic; cached per process (building takes a few seconds).
+
+    Raises:
+        ConfigError: ``body_length`` outside :data:`~pets_usd.core.species.quad.BODY_LENGTH_RANGE`.
     """
+    from pets_usd.core.config import check_range
+    from pets_usd.core.species.quad import BODY_LENGTH_RANGE
+
+    check_range("body_length", body_length, *BODY_LENGTH_RANGE, "metres")
     skeleton = quad_skeleton(body_length)
     return template_from_mesh(skeleton, build_cat_mesh(skeleton))
