@@ -127,6 +127,13 @@ class FramingConfig:
         min_radius_m: the framed box reaches at least this far (metres) from its
             centre along every axis, so a subject that barely moves still shows
             its surroundings.
+        clearance_m: the camera keeps at least this far (metres) from walls and
+            ceilings in front of which it is moved (inside a room's free space).
+        follow: a camera that follows the subject frame by frame (see
+            :func:`follow_path`) instead of one fixed view of its whole path.
+        subject_height: ``follow``: the share of the frame height the subject's
+            own height should fill.
+        follow_window: ``follow``: frames averaged to smooth the camera's motion.
     """
 
     fov_x: float = 40.0
@@ -134,6 +141,43 @@ class FramingConfig:
     elevation: float = 22.0
     margin: float = 1.15
     min_radius_m: float = 0.3
+    clearance_m: float = 0.2
+    follow: bool = False
+    subject_height: float = 0.3
+    follow_window: int = 15
+
+
+def _candidates(cfg: FramingConfig) -> list[tuple[float, float]]:
+    """(azimuth, elevation) views in order of preference."""
+    a = cfg.azimuth
+    return [(az, el) for el in (cfg.elevation, cfg.elevation + 18.0, cfg.elevation + 36.0)
+            for az in (a, -a, 180 - a, a - 180, 0.0, 90.0, -90.0, 180.0)]
+
+
+def _horizontal_front(front: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(unit up, unit front in the horizontal plane, left = up x front)."""
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    front = np.asarray(front, float) - np.dot(front, up) * up
+    if np.linalg.norm(front) < 1e-8:
+        front = np.cross(up, np.roll(up, 1))
+    front = front / np.linalg.norm(front)
+    return up, front, np.cross(up, front)
+
+
+def _seen(ray_distance, eyes: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Share of ``pts`` [K, 3] each eye [E, 3] sees without static geometry in the way [E]."""
+    o = np.repeat(eyes, len(pts), axis=0)
+    v = np.tile(pts, (len(eyes), 1)) - o
+    length = np.linalg.norm(v, axis=1)
+    t = np.asarray(ray_distance(o, v / np.maximum(length, 1e-12)[:, None]), float)
+    return (t >= length * 0.995).reshape(len(eyes), len(pts)).mean(axis=1)
+
+
+def _free_distance(ray_distance, origins: np.ndarray, dirs: np.ndarray, start: float, clearance: float) -> np.ndarray:
+    """How far from ``origins`` along ``dirs`` a camera may go: the first static surface past ``start``, less
+    ``clearance`` (and never more than 90% of the way to it); inf when nothing is hit."""
+    free = np.asarray(ray_distance(origins + dirs * start, dirs), float) + start
+    return np.minimum(free * 0.9, free - clearance)
 
 
 def _direction(front, left, up, az_deg: float, el_deg: float) -> np.ndarray:
@@ -181,12 +225,7 @@ def frame_path(
     lo, hi = np.asarray(bounds_min, float), np.asarray(bounds_max, float)
     centre = (lo + hi) / 2.0
     radius = max(float(np.linalg.norm(hi - lo)) / 2.0, cfg.min_radius_m / meters_per_unit, 1e-6) * cfg.margin
-    up = np.asarray(up, float) / np.linalg.norm(up)
-    front = np.asarray(front, float) - np.dot(front, up) * up
-    if np.linalg.norm(front) < 1e-8:
-        front = np.cross(up, np.roll(up, 1))
-    front = front / np.linalg.norm(front)
-    left = np.cross(up, front)
+    up, front, left = _horizontal_front(front, up)
     tan_x = math.tan(math.radians(cfg.fov_x) / 2.0) / cfg.margin
     tan_y = tan_x / max(aspect, 1e-6)
     # The box to keep in view: the path's box, widened to the context size in every axis.
@@ -194,10 +233,7 @@ def frame_path(
     corners = centre + half * np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     # Aim a little below the centre of the path so that the floor under it shows.
     target = centre - up * float(np.abs(half @ np.abs(up))) * 0.1
-    a = cfg.azimuth
-    candidates = [(az, el) for el in (cfg.elevation, cfg.elevation + 18.0, cfg.elevation + 36.0)
-                  for az in (a, -a, 180 - a, a - 180, 0.0, 90.0, -90.0, 180.0)]
-    dirs = np.array([_direction(front, left, up, az, el) for az, el in candidates])
+    dirs = np.array([_direction(front, left, up, az, el) for az, el in _candidates(cfg)])
 
     def fit_distance(d: np.ndarray) -> float:
         """Least distance along ``d`` from ``target`` at which every corner is inside the (margined) view."""
@@ -215,20 +251,113 @@ def frame_path(
     if ray_distance is not None:
         # Start the wall test at the edge of the subject's sphere, so the subject's own furniture
         # does not count as a wall.
-        free = np.asarray(ray_distance(target + dirs * radius * 0.5, dirs), float) + radius * 0.5
-        dists = np.minimum(distance, np.maximum(free * 0.9, radius * 0.25))
+        free = _free_distance(ray_distance, np.repeat(target[None], len(dirs), 0), dirs, radius * 0.5,
+                              cfg.clearance_m / meters_per_unit)
+        dists = np.minimum(distance, np.maximum(free, radius * 0.25))
     eyes = target + dirs * dists[:, None]
     best = 0
     if ray_distance is not None and subject_points is not None and len(subject_points):
-        pts = np.asarray(subject_points, float)
-        o = np.repeat(eyes, len(pts), axis=0)
-        v = np.tile(pts, (len(eyes), 1)) - o
-        length = np.linalg.norm(v, axis=1)
-        t = np.asarray(ray_distance(o, v / np.maximum(length, 1e-12)[:, None]), float)
-        seen = (t >= length * 0.995).reshape(len(eyes), len(pts)).mean(axis=1)
+        seen = _seen(ray_distance, eyes, np.asarray(subject_points, float))
         # Prefer seeing the subject; then a camera that did not have to move in; then the order.
         score = seen - 0.15 * (1.0 - dists / distance)
         best = int(np.argmax(score >= score.max() - 1e-9))
     eye, dist = eyes[best], float(dists[best])
     far = (dist + radius) * 20.0
     return CameraPose(look_at(eye, target, up), cfg.fov_x, near=max(dist * 1e-3, 1e-4), far=far, source="auto")
+
+
+def _moving_average(x: np.ndarray, window: int) -> np.ndarray:
+    """Centred moving average along axis 0 (edges padded with the end values)."""
+    k = max(1, int(window)) | 1
+    if k == 1 or len(x) < 2:
+        return np.asarray(x, float).copy()
+    pad = k // 2
+    xp = np.concatenate([np.repeat(x[:1], pad, 0), x, np.repeat(x[-1:], pad, 0)])
+    c = np.cumsum(np.concatenate([np.zeros((1,) + xp.shape[1:]), xp]), axis=0)
+    return (c[k:] - c[:-k]) / k
+
+
+def _moving_min(x: np.ndarray, window: int) -> np.ndarray:
+    pad = max(1, int(window)) // 2
+    xp = np.concatenate([np.repeat(x[:1], pad), x, np.repeat(x[-1:], pad)])
+    return np.array([xp[i : i + 2 * pad + 1].min() for i in range(len(x))])
+
+
+def follow_path(
+    centres: np.ndarray,
+    subject_size: float,
+    subject_height: float,
+    front: np.ndarray,
+    up: np.ndarray,
+    aspect: float,
+    meters_per_unit: float = 1.0,
+    config: FramingConfig | None = None,
+    ray_distance=None,
+    subject_points: list[np.ndarray] | None = None,
+) -> list[CameraPose]:
+    """One camera per frame that follows the subject from one fixed side.
+
+    The camera looks at the subject's (smoothed) centre from a distance at which the
+    subject's height fills :attr:`FramingConfig.subject_height` of the frame (and the
+    whole subject fits). Its direction is one of :func:`frame_path`'s candidate views,
+    the one that sees most of the subject over the shot without static geometry in the
+    way; per frame it moves in front of walls and under ceilings (keeping
+    :attr:`FramingConfig.clearance_m`), smoothed so that it never jumps.
+
+    Args:
+        centres: the subject's centre per frame [T, 3] (world).
+        subject_size: radius of the subject's bounding sphere (stage units).
+        subject_height: its extent along ``up`` (stage units).
+        front, up, aspect, meters_per_unit, config, ray_distance: as :func:`frame_path`.
+        subject_points: per frame, world points on the subject (for the visibility score).
+
+    Example:
+        >>> c = np.c_[np.linspace(0, 2, 5), np.full(5, 0.2), np.zeros(5)]
+        >>> cams = follow_path(c, 0.3, 0.3, np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), 16 / 9)
+        >>> len(cams), bool(cams[-1].position[0] > cams[0].position[0])
+        (5, True)
+    """
+    cfg = config or FramingConfig()
+    up, front, left = _horizontal_front(front, up)
+    centres = np.asarray(centres, float)
+    tan_x = math.tan(math.radians(cfg.fov_x) / 2.0)
+    tan_y = tan_x / max(aspect, 1e-6)
+    r = max(float(subject_size), 1e-6)
+    # Height share f at distance d: subject_height / (2 d tan_y) = f; and the sphere must fit.
+    d_height = float(subject_height) / (2.0 * max(cfg.subject_height, 1e-3) * tan_y)
+    d_fit = r * cfg.margin / min(tan_x, tan_y) + r
+    dist = max(d_height, d_fit)
+    smooth = _moving_average(centres, cfg.follow_window)
+    targets = smooth - up * 0.1 * float(subject_height)
+    dirs = np.array([_direction(front, left, up, az, el) for az, el in _candidates(cfg)])
+    clearance = cfg.clearance_m / meters_per_unit
+    floor = r * 1.2  # never inside the subject
+    best = 0
+    if ray_distance is not None:
+        sample = np.unique(np.linspace(0, len(centres) - 1, min(len(centres), 8)).round().astype(int))
+        scores = []
+        for d in dirs:
+            o = targets[sample]
+            free = _free_distance(ray_distance, o, np.repeat(d[None], len(o), 0), r, clearance)
+            dk = np.clip(free, floor, dist)
+            eyes = o + d * dk[:, None]
+            if subject_points is not None:
+                seen = np.mean([_seen(ray_distance, eyes[i : i + 1], subject_points[k])[0]
+                                for i, k in enumerate(sample) if len(subject_points[k])] or [1.0])
+            else:
+                seen = 1.0
+            scores.append(seen - 0.15 * float(np.mean(1.0 - dk / dist)))
+        scores = np.array(scores)
+        best = int(np.argmax(scores >= scores.max() - 1e-9))
+    d = dirs[best]
+    if ray_distance is not None:
+        free = _free_distance(ray_distance, targets, np.repeat(d[None], len(targets), 0), r, clearance)
+        dists = _moving_average(_moving_min(np.clip(free, floor, dist), cfg.follow_window), cfg.follow_window)
+    else:
+        dists = np.full(len(targets), dist)
+    out = []
+    for target, dt in zip(targets, dists):
+        eye = target + d * dt
+        out.append(CameraPose(look_at(eye, target, up), cfg.fov_x, near=max(dt * 1e-3, 1e-4),
+                              far=(dt + r) * 40.0, source="auto"))
+    return out

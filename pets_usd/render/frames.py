@@ -62,7 +62,13 @@ class RenderSettings:
         textures: ``{material or mesh path: preset}`` applied in the session layer
             (the user's layers are not edited); the maps go to ``out_dir/textures``.
         working_space: ``srgb`` or ``acescg`` (how the render's RGB is read for display).
-        exposure: display exposure in stops (PNG/GIF/MP4 only; EXR stays linear).
+        exposure: display exposure in stops (PNG/GIF/MP4 only; EXR stays linear), added to
+            the automatic exposure when that applies.
+        auto_exposure: for stages without lights (the renderer placed the rig), set the
+            display exposure from the first lit frame (its log-average luminance to
+            middle grey), the same for every frame.
+        denoise: denoise the displayed frames with Open Image Denoise, guided by albedo and
+            normal AOVs (EXR keeps the raw beauty and the AOVs as further parts).
         fps: movie frame rate; None = the stage's timeCodesPerSecond / step.
         seed: base sampler seed (frame i uses seed + i): byte-identical reruns.
         name: output file stem; None = the stage file's stem.
@@ -93,6 +99,8 @@ class RenderSettings:
     progress: bool = False
     framing: FramingConfig = field(default_factory=FramingConfig)
     light_strength: float = 1.0
+    auto_exposure: bool = True
+    denoise: bool = True
 
     def __post_init__(self) -> None:
         self.formats = parse_formats(self.formats)
@@ -125,6 +133,11 @@ class RenderResult:
         variant: the Mitsuba variant that rendered.
         seconds_per_frame: mean wall time of a frame (render + update, no file writing).
         frame_seconds: that time for every frame (the first includes Mitsuba's JIT compilation).
+        wall_seconds: the whole loop over the frames (posing, rendering, denoising and writing,
+            overlapped), without building the scene.
+        exposure: the display exposure used (stops).
+        denoised: whether the displayed frames were denoised.
+        lighting: ``stage`` (its UsdLux lights), ``interior`` or ``outdoor`` (the automatic rig).
     """
 
     times: list[float]
@@ -137,6 +150,10 @@ class RenderResult:
     variant: str = ""
     seconds_per_frame: float = 0.0
     frame_seconds: list[float] = field(default_factory=list)
+    wall_seconds: float = 0.0
+    exposure: float = 0.0
+    denoised: bool = False
+    lighting: str = "stage"
 
     @property
     def frames(self) -> list[Path]:
@@ -287,30 +304,28 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
 
     mi = activate_variant(settings.variant)
     variant = mi.variant()
+    from pets_usd.render.denoise import available as denoiser_available
+
+    denoising = settings.denoise and denoiser_available()
     config = SceneConfig(settings.width, settings.height, settings.spp, settings.max_depth, settings.camera,
-                         settings.auto_camera, settings.framing, settings.light_strength)
+                         settings.auto_camera, settings.framing, settings.light_strength, aovs=denoising)
     scene = StageScene(stage, config, times, mi)
     camera_name = scene.camera_path or "auto"
     fps = settings.fps or max(float(stage.GetTimeCodesPerSecond()) / settings.step, 1.0)
-    result = RenderResult(times=times, camera=camera_name, variant=variant)
+    result = RenderResult(times=times, camera=camera_name, variant=variant, denoised=denoising,
+                          exposure=settings.exposure,
+                          lighting="stage" if not scene.rig else ("interior" if scene.indoor else "outdoor"))
     sheet_idx = set(contact_sheet_indices(len(times), settings.contact_sheet_frames)) if settings.contact_sheet else set()
     sheet_frames: list[tuple[np.ndarray, str]] = []
+    auto_exposure = settings.auto_exposure and bool(scene.rig)
 
     with contextlib.ExitStack() as stack:
         gif = stack.enter_context(GifWriter(plan["gif"], fps, settings.force)) if "gif" in plan else None
         mp4 = stack.enter_context(Mp4Writer(plan["mp4"], fps, settings.force)) if "mp4" in plan else None
-        iterator = enumerate(times)
-        if settings.progress:
-            from tqdm import tqdm
 
-            iterator = tqdm(iterator, total=len(times), desc="render", unit="frame")
-        spent = 0.0
-        for i, t in iterator:
-            start = _time.perf_counter()
-            scene.set_time(t)
-            linear = scene.render(seed=settings.seed + i)
-            result.frame_seconds.append(_time.perf_counter() - start)
-            spent += result.frame_seconds[-1]
+        def finish(i: int, t: float, layers: dict[str, np.ndarray], cam) -> None:
+            """Denoise, expose and write frame ``i`` (on the output thread, in frame order)."""
+            linear = layers["beauty"]
             if "exr" in plan:
                 meta = {
                     "pets_usd:stage": source,
@@ -318,16 +333,31 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
                     "pets_usd:camera": camera_name,
                     "pets_usd:variant": variant,
                     "pets_usd:spp": int(settings.spp),
-                    "pets_usd:fovX": float(scene.camera.fov_x),
-                    "worldToCamera": _world_to_camera(scene.camera.to_world),
+                    "pets_usd:fovX": float(cam.fov_x),
+                    "pets_usd:denoised": 0,
+                    "worldToCamera": _world_to_camera(cam.to_world),
                     "oiio:ColorSpace": oiio_colour_space(settings.working_space),
                     "Software": "pets-usd (Mitsuba 3)",
                 }
-                result.exr.append(write_exr(plan["exr"][i], linear, meta, settings.force))
-            needs_display = "png" in plan or gif or mp4 or i in sheet_idx
+                if denoising:
+                    from pets_usd.render.exr_layers import write_exr_layers
+
+                    aovs = {"albedo": layers["albedo"], "normal": layers["normal"]}
+                    result.exr.append(write_exr_layers(plan["exr"][i], linear, aovs, meta, settings.force))
+                else:
+                    result.exr.append(write_exr(plan["exr"][i], linear, meta, settings.force))
+            needs_display = "png" in plan or gif or mp4 or i in sheet_idx or (auto_exposure and i == 0)
             if not needs_display:
-                continue
-            disp = to_display8(linear[..., :3], settings.working_space, settings.exposure)
+                return
+            if denoising:
+                from pets_usd.render.denoise import denoise
+
+                linear = denoise(linear, layers["albedo"], layers["normal"])
+            if auto_exposure and i == 0:
+                from pets_usd.render.exposure import key_exposure
+
+                result.exposure = settings.exposure + key_exposure(linear)
+            disp = to_display8(linear[..., :3], settings.working_space, result.exposure)
             if "png" in plan:
                 result.png.append(write_png(plan["png"][i], disp, settings.force))
             if gif is not None:
@@ -336,6 +366,37 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
                 mp4.append(disp)
             if i in sheet_idx:
                 sheet_frames.append((disp, _frame_label(t)))
+
+        # Frame i renders on this thread (Mitsuba spreads it over every core) while frame i + 1 is
+        # posed and frame i - 1 denoised and written on two helper threads.
+        from concurrent.futures import ThreadPoolExecutor
+
+        poser = stack.enter_context(ThreadPoolExecutor(1, thread_name_prefix="pets-usd-pose"))
+        writer = stack.enter_context(ThreadPoolExecutor(1, thread_name_prefix="pets-usd-write"))
+        iterator = enumerate(times)
+        if settings.progress:
+            from tqdm import tqdm
+
+            iterator = tqdm(iterator, total=len(times), desc="render", unit="frame")
+        spent = 0.0
+        loop_start = _time.perf_counter()
+        next_pose = poser.submit(scene.pose, times[0])
+        pending: list = []
+        for i, t in iterator:
+            start = _time.perf_counter()
+            posed = next_pose.result()
+            if i + 1 < len(times):
+                next_pose = poser.submit(scene.pose, times[i + 1])
+            scene.set_time(t, posed)
+            layers = scene.render_layers(seed=settings.seed + i)
+            result.frame_seconds.append(_time.perf_counter() - start)
+            spent += result.frame_seconds[-1]
+            pending.append(writer.submit(finish, i, t, layers, scene.camera))
+            while len(pending) > 1:  # at most one frame waiting behind the one being written
+                pending.pop(0).result()
+        for fut in pending:
+            fut.result()
+        result.wall_seconds = _time.perf_counter() - loop_start
     result.gif = plan.get("gif")
     result.mp4 = plan.get("mp4")
     if settings.contact_sheet and sheet_frames:

@@ -4,7 +4,13 @@
 normals, displayColor), UsdPreviewSurface materials, UsdLux lights and the
 camera into one ``mi.Scene``. :meth:`StageScene.set_time` then writes only what
 changes (posed vertex positions and normals of deforming or moving meshes, the
-camera) through ``mi.traverse`` + ``params.update()``; nothing is reloaded.
+camera, a fill light that follows it) through ``mi.traverse`` + ``params.update()``;
+nothing is reloaded. :meth:`StageScene.pose` computes a frame's arrays without
+touching Mitsuba, so the next frame can be posed while this one renders.
+
+Stages without UsdLux lights get the automatic rig of :mod:`pets_usd.render.rig`:
+indoors (:mod:`pets_usd.render.enclosure`) area lights under the ceiling and a
+camera-side fill, outdoors a key and a sky.
 """
 
 from __future__ import annotations
@@ -17,8 +23,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Usd, UsdGeom, UsdSkel
 
-from pets_usd.render.camera import CameraPose, FramingConfig, camera_varies, frame_path, usd_camera
-from pets_usd.render.lights import default_rig, light_dict, light_updates, stage_lights
+from pets_usd.render.camera import CameraPose, FramingConfig, camera_varies, follow_path, frame_path, usd_camera
+from pets_usd.render.enclosure import Enclosure, detect_enclosure
+from pets_usd.render.lights import light_dict, light_updates, stage_lights
+from pets_usd.render.rig import RigLight, fill_light, interior_rig, outdoor_rig
 from pets_usd.render.materials import TextureCache, emitter_for, read_preview_surface, surface_bsdf
 from pets_usd.render.meshes import TRAVERSAL, RenderMesh, collect_meshes
 from pets_usd.usd.stage import StageFrame
@@ -39,7 +47,8 @@ class SceneConfig:
         auto_camera: frame every SkelRoot's whole path over ``frame_times``
             (the whole stage when there is no SkelRoot), ignoring stage cameras.
         framing: placement of the automatic camera.
-        light_strength: multiplier of the default light rig (stages without lights).
+        light_strength: multiplier of the automatic light rig (stages without lights).
+        aovs: also render albedo and shading-normal AOVs (for the denoiser).
     """
 
     width: int = 320
@@ -50,6 +59,11 @@ class SceneConfig:
     auto_camera: bool = False
     framing: FramingConfig = field(default_factory=FramingConfig)
     light_strength: float = 1.0
+    aovs: bool = False
+
+
+#: Mitsuba ``aov`` integrator channels after RGBA: albedo RGB, shading normal XYZ
+AOV_SPEC = "albedo:albedo,nn:sh_normal"
 
 
 def _float_array(mi, a: np.ndarray):
@@ -129,6 +143,22 @@ def subject_samples(meshes: list[RenderMesh], roots: list[str], times: list[floa
     return np.concatenate(out) if out else np.zeros((0, 3))
 
 
+def subject_track(meshes: list[RenderMesh], roots: list[str], times: list[float], count: int = 48):
+    """The SkelRoots' meshes frame by frame: centres [T, 3], bounding-sphere radius and extent along
+    ``up`` (medians over the frames, stage units), and about ``count`` sample points per frame."""
+    chosen = [m for m in meshes if any(m.path == r or m.path.startswith(r + "/") for r in roots)]
+    posers = list({id(m.poser): m.poser for m in chosen}.values())
+    centres, radii, points = [], [], []
+    for t in times:
+        pts = [p.points(t) for p in posers]
+        pts = np.concatenate([x for x in pts if len(x)]) if any(len(x) for x in pts) else np.zeros((1, 3))
+        lo, hi = pts.min(0), pts.max(0)
+        centres.append((lo + hi) / 2.0)
+        radii.append(hi - lo)
+        points.append(pts[np.linspace(0, len(pts) - 1, min(count, len(pts))).round().astype(int)])
+    return np.array(centres), np.median(np.array(radii), axis=0), points
+
+
 def subject_front(stage: Usd.Stage, roots: list[str], time: float, frame: StageFrame) -> np.ndarray:
     """The facing direction (canonical +Z) of the first SkelRoot in world space, or a default."""
     axes = frame.axis_matrix()[:3, :3]
@@ -170,7 +200,10 @@ class StageScene:
         textures = TextureCache()
         surfaces: dict[str, object] = {}
 
-        scene_dict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": int(config.max_depth)}}
+        integrator: dict = {"type": "path", "max_depth": int(config.max_depth)}
+        if config.aovs:
+            integrator = {"type": "aov", "aovs": AOV_SPEC, "integrator": integrator}
+        scene_dict: dict = {"type": "scene", "integrator": integrator}
         shapes: dict = {}
         self.dynamic: list[RenderMesh] = []
         for mesh in self.meshes:
@@ -191,6 +224,13 @@ class StageScene:
         # Camera: explicit path, else the stage's first camera, else automatic framing.
         self.camera_path: str | None = None
         self.camera_dynamic = False
+        self._follow: dict[float, CameraPose] = {}
+        lo, hi, self.roots = subject_bounds(self.meshes, self.times, stage)
+        self.subject_centre = (lo + hi) / 2.0
+        if self.roots:
+            c, _, _ = subject_track(self.meshes, self.roots, self.times[:1])
+            self.subject_centre = c[0]
+        self.ray_distance = self._ray_distance_fn(self.roots)
         aspect = config.width / config.height
         if not config.auto_camera:
             from pets_usd.render.camera import stage_cameras
@@ -201,15 +241,21 @@ class StageScene:
                 self.camera_path = path
                 self.camera_dynamic = camera_varies(stage, path)
         if self.camera_path is None:
-            self.camera = self._auto_camera(aspect, shapes)
+            self.camera = self._auto_camera(aspect, lo, hi)
+            self.camera_dynamic = bool(self._follow)
 
         lights = stage_lights(stage, t0)
         self.light_sources = lights.sources
         self.animated_lights = lights.animated
+        self.rig: list[RigLight] = []
+        self.enclosure: Enclosure | None = None
+        self._fill_follows = False
         if lights.emitters:
             scene_dict.update(lights.emitters)
         else:
-            scene_dict.update(default_rig(self.camera.forward, self.up, config.light_strength))
+            self.rig = self._automatic_rig()
+            scene_dict.update({light.name: light.mitsuba(mi) for light in self.rig})
+            self._fill_follows = self.camera_dynamic and any(lt.name == "fill" and lt.kind == "rect" for lt in self.rig)
         scene_dict["sensor"] = self._sensor_dict(self.camera)
         try:
             self.scene = mi.load_dict(scene_dict)
@@ -241,19 +287,67 @@ class StageScene:
             "sampler": _sampler(int(cfg.spp)),
         }
 
-    def _auto_camera(self, aspect: float, shapes: dict) -> CameraPose:
-        lo, hi, roots = subject_bounds(self.meshes, self.times, self.stage)
+    @property
+    def indoor(self) -> bool:
+        """Whether the automatic rig is the interior one."""
+        return self.enclosure is not None and self.enclosure.indoor
+
+    def _automatic_rig(self) -> list[RigLight]:
+        """Interior lights when the subject or the camera is enclosed, else the outdoor key and sky."""
+        cfg, mpu = self.config, self.frame.meters_per_unit
+        eye = self.camera.position
+        # Without a SkelRoot the stage's centre may well lie inside a solid: only the camera counts then.
+        origins = np.array([self.subject_centre, eye]) if self.roots else np.array([eye])
+        self.enclosure = detect_enclosure(self.ray_distance, origins, self.up, mpu)
+        if not self.enclosure.indoor:
+            return outdoor_rig(self.camera.forward, self.up, cfg.light_strength)
+        return interior_rig(self.enclosure, self.ray_distance, self.subject_centre, eye, self._camera_target(self.camera),
+                            self.up, mpu, cfg.light_strength, self._behind(self.camera))
+
+    def _camera_target(self, cam: CameraPose) -> np.ndarray:
+        """A point the camera looks at: along its view, at the subject's distance."""
+        dist = max(float(np.dot(self.subject_centre - cam.position, cam.forward)), 1e-3)
+        return cam.position + cam.forward * dist
+
+    def _behind(self, cam: CameraPose) -> float | None:
+        """Free space behind the camera (stage units), or None without static geometry."""
+        if self.ray_distance is None:
+            return None
+        t = float(self.ray_distance(cam.position[None], -cam.forward[None])[0])
+        return 0.5 * t if np.isfinite(t) else None
+
+    def _fill_at(self, cam: CameraPose) -> RigLight:
+        return fill_light(cam.position, self._camera_target(cam), self.up, self.frame.meters_per_unit,
+                          self.config.light_strength, self._behind(cam))
+
+    def _auto_camera(self, aspect: float, lo: np.ndarray, hi: np.ndarray) -> CameraPose:
+        roots = self.roots
         front = subject_front(self.stage, roots, self.times[0], self.frame)
-        ray_distance, points = None, None
-        if roots:
-            ray_distance = self._ray_distance_fn(roots)
-            points = subject_samples(self.meshes, roots, self.times)
+        ray_distance = self.ray_distance if roots else None
+        points = subject_samples(self.meshes, roots, self.times) if roots else None
         framing = self.config.framing
+        mpu = self.frame.meters_per_unit
+        if roots and framing.follow:
+            centres, extent, per_frame = subject_track(self.meshes, roots, self.times)
+            size = float(np.linalg.norm(extent)) / 2.0
+            height = float(np.abs(extent @ np.abs(self.up)))
+            cams = follow_path(centres, size, height, front, self.up, aspect, mpu, framing, ray_distance, per_frame)
+            self._follow = {float(t): c for t, c in zip(self.times, cams)}
+            return cams[0]
         if not roots:  # the whole stage: frame its bounds as they are, no extra context
             framing = dataclasses.replace(framing, min_radius_m=0.0)
-        cam = frame_path(lo, hi, front, self.up, aspect, self.frame.meters_per_unit, framing, ray_distance, points)
+        cam = frame_path(lo, hi, front, self.up, aspect, mpu, framing, ray_distance, points)
         cam.source = "auto"
         return cam
+
+    def camera_at(self, time: float) -> CameraPose:
+        """The camera at ``time`` (the follow camera's pose, an animated USD camera's, or the fixed one)."""
+        if self._follow:
+            key = min(self._follow, key=lambda k: abs(k - time))
+            return self._follow[key]
+        if self.camera_dynamic and self.camera_path is not None:
+            return usd_camera(self.stage, self.camera_path, time)
+        return self.camera
 
     def _ray_distance_fn(self, roots: list[str]):
         """``f(origins[N, 3], dirs[N, 3]) -> t[N]`` against the static (non-SkelRoot) meshes, or None."""
@@ -284,25 +378,54 @@ class StageScene:
         return ray_distance
 
     # -- per frame -------------------------------------------------------------
-    def set_time(self, time: float) -> None:
-        """Pose every moving mesh (and an animated camera) at ``time``; one ``params.update()``."""
-        mi, params = self.mi, self.params
-        self._positions_cache = {}
-        changed = False
+    def pose(self, time: float) -> dict:
+        """Everything that changes at ``time``, as arrays (no Mitsuba call: safe on a worker thread).
+
+        Returns:
+            ``{mesh name: (positions [V, 3], normals [V, 3] or None)}`` for the moving meshes,
+            plus ``"__camera__"``: the camera pose when it moves.
+        """
+        cache: dict[int, np.ndarray] = {}
+        out: dict = {}
         for mesh in self.dynamic:
-            pts = self._points(mesh, time)
+            key = id(mesh.poser)
+            if key not in cache:
+                cache[key] = mesh.poser.points(time)
+            pts = cache[key]
             if mesh.source_points.max(initial=-1) >= len(pts):
                 warnings.warn(f"{mesh.path}: point count changes at time {time}; mesh left as at the first frame")
                 continue
-            params[f"{mesh.name}.vertex_positions"] = _float_array(mi, mesh.world_positions(time, pts))
-            nrm = mesh.world_normals(time, pts)
+            out[mesh.name] = (mesh.world_positions(time, pts), mesh.world_normals(time, pts))
+        if self.camera_dynamic:
+            out["__camera__"] = self.camera_at(time)
+        return out
+
+    def set_time(self, time: float, posed: dict | None = None) -> None:
+        """Pose every moving mesh, the camera and animated lights at ``time``; one ``params.update()``.
+
+        Args:
+            time: the time code.
+            posed: :meth:`pose` of ``time`` when already computed.
+        """
+        mi, params = self.mi, self.params
+        posed = self.pose(time) if posed is None else posed
+        changed = False
+        for name, value in posed.items():
+            if name == "__camera__":
+                continue
+            pos, nrm = value
+            params[f"{name}.vertex_positions"] = _float_array(mi, pos)
             if nrm is not None:
-                params[f"{mesh.name}.vertex_normals"] = _float_array(mi, nrm)
+                params[f"{name}.vertex_normals"] = _float_array(mi, nrm)
             changed = True
-        if self.camera_dynamic and self.camera_path is not None:
-            self.camera = usd_camera(self.stage, self.camera_path, time)
+        if "__camera__" in posed:
+            self.camera = posed["__camera__"]
             params["sensor.to_world"] = mi.ScalarTransform4f(self.camera.mitsuba_matrix())
             params["sensor.x_fov"] = float(self.camera.fov_x)
+            if self._fill_follows:
+                fill = self._fill_at(self.camera)
+                params["fill.to_world"] = mi.ScalarTransform4f(fill.mitsuba_to_world().tolist())
+                params["fill.emitter.radiance.value"] = mi.Color3f(*[float(x) for x in fill.value])
             changed = True
         for key, prim_path in self.animated_lights.items():
             light = light_dict(self.stage, self.stage.GetPrimAtPath(prim_path), time)
@@ -320,6 +443,14 @@ class StageScene:
         self._time = time
 
     def render(self, seed: int = 0) -> np.ndarray:
-        """Render the current time: linear RGBA float32 [H, W, 4]."""
-        img = self.mi.render(self.scene, seed=int(seed), spp=int(self.config.spp))
-        return np.array(img, dtype=np.float32)
+        """Render the current time: linear RGBA float32 [H, W, 4] (the AOVs, when rendered, dropped)."""
+        return self.render_layers(seed)["beauty"]
+
+    def render_layers(self, seed: int = 0) -> dict[str, np.ndarray]:
+        """Render the current time: ``beauty`` RGBA [H, W, 4], and with :attr:`SceneConfig.aovs`
+        ``albedo`` [H, W, 3] and ``normal`` [H, W, 3] (world-space shading normals), float32."""
+        img = np.array(self.mi.render(self.scene, seed=int(seed), spp=int(self.config.spp)), dtype=np.float32)
+        out = {"beauty": img[..., :4]}
+        if self.config.aovs:
+            out["albedo"], out["normal"] = img[..., 4:7], img[..., 7:10]
+        return out
