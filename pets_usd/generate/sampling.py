@@ -279,8 +279,9 @@ def generate(
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     template = read_cat_asset(pet)
-    if not template.skeleton.is_quad:
-        raise InputError(pet, f"pet asset has a {template.skeleton.num_joints}-joint skeleton, not the 25-joint quad skeleton")
+    from pets_usd.generate.pet_check import check_pet
+
+    check_pet(template, pet)  # a pet that cannot stand or step is refused before any work (one line)
     stage = open_stage(scene)
     frame = StageFrame.from_stage(stage)
     scene_mesh, from_cache = cached_scene_geometry(stage, config.time, use_cache=config.use_cache)
