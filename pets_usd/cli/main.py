@@ -37,6 +37,7 @@ COMMANDS: list[tuple[str, str]] = [
     ("corpus_report", "print behaviour, jump-height and path-length statistics of a corpus"),
     ("train", "train the motion model (Trajectory VAE + Articulation VAE)"),
     ("eval", "evaluate a checkpoint with the paper's metrics and physical ones"),
+    ("eval_scene", "run the generator on stages and measure locomotion, contact, seams and diversity"),
     ("generate", "generate animation layers for a pet on any USD stage"),
     ("render", "render a USD stage with Mitsuba 3 (EXR/PNG/GIF/MP4, contact sheet)"),
     ("demo", "one command to a rendered cat in a room on embedded defaults"),
@@ -48,6 +49,9 @@ EXIT_USAGE = 2
 EXIT_INPUT = 3
 EXIT_INTERNAL = 4
 EXIT_INTERRUPTED = 130
+
+#: Commands with ``--json``.
+JSON_COMMANDS = ("generate", "validate", "render", "eval")
 
 #: Commands whose own ``-q/--quiet`` means "print only errors" rather than "no progress bar".
 _QUIET_IS_OUTPUT = {"validate", "info"}
@@ -99,6 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
             raise
         p = mod.add_parser(sub, _command_name(module), help_text)
         _add_common_options(p, top=False)
+        if module in JSON_COMMANDS and "--json" not in p._option_string_actions:  # noqa: SLF001
+            add_json_option(p)
         p.set_defaults(func=mod.run)
     return parser
 
@@ -170,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_OK
     _normalise(args)
     configure_logging(args.verbose, args.log_quiet)
-    from pets_usd.core.errors import LimitError, PetsError
+    from pets_usd.core.errors import ConfigError, LimitError, PetsError
 
     with warnings.catch_warnings():
         if args.log_quiet:
@@ -179,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         warnings.formatwarning = _one_line_warning
         try:
             return int(args.func(args) or 0)
-        except (CLIError, LimitError) as exc:
+        except (CLIError, ConfigError, LimitError) as exc:
             return _fail(args, EXIT_USAGE, f"error: {exc}")
         except PetsError as exc:
             return _fail(args, EXIT_INPUT, f"error: {exc}")

@@ -27,6 +27,7 @@ def add_parser(sub, name, help_text):
 
 
 def run(args) -> int:
+    import time
     from pathlib import Path
 
     from pets_usd.core.errors import InputError
@@ -34,6 +35,7 @@ def run(args) -> int:
     from pets_usd.model.checkpoint import load_default_model, load_model
     from pets_usd.model.train import open_clip_dataset
 
+    t0 = time.perf_counter()
     if args.samples < 1:
         from pets_usd.cli.arguments import cli_error
 
@@ -48,8 +50,18 @@ def run(args) -> int:
                    limb_points=args.limb_points)
     res.info["checkpoint"] = str(args.checkpoint)
     res.info["data"] = str(args.data)
-    write_report(res, args.output, title=f"Evaluation of {args.checkpoint}", force=args.force)
+    written = write_report(res, args.output, title=f"Evaluation of {args.checkpoint}", force=args.force)
     m = res.metrics
+    if getattr(args, "json", False):
+        from pets_usd.cli.main import emit_json
+
+        emit_json({"command": "eval", "ok": True, "exit_code": 0, "checkpoint": str(args.checkpoint), "data": str(args.data),
+                   "split": args.split, "clips": int(res.info["clips"]), "samples": int(args.samples),
+                   "metrics": {k: float(v) for k, v in m.items()},
+                   "ground_truth_reference": {k: float(v) for k, v in res.reference.items()},
+                   "files": [str(p) for p in written], "report": str(Path(args.output) / "metrics.json"),
+                   "timings": {"total": time.perf_counter() - t0}})
+        return 0
     print(f"{res.info['clips']} clips: recon {m['recon_l1_cm']:.2f} cm, diversity {m['diversity_l1_cm']:.2f} cm, "
           f"floating {m['floating_cm']:.2f} cm -> {Path(args.output) / 'metrics.md'}")
     return 0

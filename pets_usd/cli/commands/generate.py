@@ -69,6 +69,14 @@ def _direction(args):
 
 
 def run(args) -> int:
+    import time
+
+    from pets_usd.generate.limits import check_request, checkpoint_fps
+
+    t0 = time.perf_counter()
+    fps = checkpoint_fps(args.checkpoint)
+    if fps:  # refused before the model and scene imports (generate() checks again with the scene's rate)
+        check_request(args.samples, args.seconds, fps)
     from pets_usd.generate.sampling import GenerateConfig, generate
 
     cfg = GenerateConfig(samples=args.samples, seconds=args.seconds, seed=args.seed, checkpoint=args.checkpoint,
@@ -76,9 +84,21 @@ def run(args) -> int:
                          contact_cleanup=not args.no_contact_cleanup)
     result = generate(args.scene, args.pet, args.output, cfg, start=args.start, auto_start=args.auto_start,
                       force=args.force, progress=not args.quiet, direction=_direction(args), wander=not args.no_wander)
+    timings = {**result.timings, "total": time.perf_counter() - t0}
+    if getattr(args, "json", False):
+        from pets_usd.cli.main import emit_json
+
+        samples = [{"name": name, "path": str(path), "frames": int(result.motions[name].num_frames),
+                    "seconds": float(result.motions[name].duration), "fps": float(result.motions[name].fps)}
+                   for name, path in result.animations.items()]
+        emit_json({"command": "generate", "ok": True, "exit_code": 0, "shot": str(result.shot), "samples": samples,
+                   "files": [s["path"] for s in samples] + [str(result.shot)], "seed": int(args.seed),
+                   "scene_from_cache": bool(result.scene_from_cache),
+                   "timings": {k: float(v) for k, v in timings.items()}})
+        return 0
     for name, path in result.animations.items():
         m = result.motions[name]
         print(f"{name}: {path} ({m.num_frames} frames, {m.duration:.1f} s)")
     print(f"shot: {result.shot}")
-    print("timings: " + ", ".join(f"{k} {v:.2f}s" for k, v in result.timings.items()))
+    print("timings: " + ", ".join(f"{k} {v:.2f}s" for k, v in timings.items()))
     return 0

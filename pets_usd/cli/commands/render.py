@@ -66,8 +66,26 @@ def run(args) -> int:
         )
     except ValueError as exc:
         raise CLIError(str(exc)) from None
+    import time
+
+    t0 = time.perf_counter()
     result = render_stage(args.stage, args.output, settings)
+    total = time.perf_counter() - t0
     written = len(result.png) + len(result.exr) + sum(x is not None for x in (result.gif, result.mp4, result.contact_sheet))
+    if getattr(args, "json", False):
+        from pets_usd.cli.main import emit_json
+
+        single = {k: (str(v) if v is not None else None) for k, v in
+                  (("gif", result.gif), ("mp4", result.mp4), ("contact_sheet", result.contact_sheet))}
+        files = [str(p) for p in (*result.png, *result.exr)] + [v for v in single.values() if v]
+        emit_json({"command": "render", "ok": True, "exit_code": 0, "stage": str(args.stage), "output": str(args.output),
+                   "frames": len(result.times), "times": [float(t) for t in result.times], "variant": result.variant,
+                   "camera": str(result.camera), "width": int(settings.width), "height": int(settings.height),
+                   "spp": int(settings.spp), "files": files, "png": [str(p) for p in result.png],
+                   "exr": [str(p) for p in result.exr], **single,
+                   "timings": {"seconds_per_frame": float(result.seconds_per_frame),
+                               "frame_seconds": [float(t) for t in result.frame_seconds], "total": total}})
+        return 0
     print(f"rendered {len(result.times)} frames with {result.variant} through {result.camera} "
           f"({result.seconds_per_frame:.2f} s/frame); wrote {written} files to {args.output}")
     for label, path in (("mp4", result.mp4), ("gif", result.gif), ("contact sheet", result.contact_sheet)):
