@@ -33,23 +33,41 @@ METRICS: dict[str, tuple[str, str, bool | None]] = {
     "apd_joints_cm": ("APD of world joint positions among samples", "cm", None),
     "min_ade_path_cm": ("Best-of-N minADE, root path", "cm", True),
     "min_ade_joints_cm": ("Best-of-N minADE, world joints", "cm", True),
+    # locomotion (pets_usd.model.locomotion), pooled over all samples of all clips
+    "moving_fraction": ("Share of frames faster than a slow walk (Froude >= 0.02)", "", None),
+    "path_m_per_10s": ("Horizontal root path per 10 s (median)", "m", None),
+    "median_net_m": ("Net root displacement over the clip (median)", "m", None),
+    "wasserstein_path_m": ("Wasserstein distance of clip path length to the ground truth's", "m", True),
+    "wasserstein_net_m": ("Wasserstein distance of clip net displacement to the ground truth's", "m", True),
+    "planted_while_moving": ("Share of moving frames with a paw in stance (body-relative speed, sole within 5 cm)", "", None),
+    "stride_law_share": ("Share of locomotion runs (>= 1 s) with stride within 0.67-1.5x of 2.3 Fr^0.3", "", None),
+    "glide_fraction": ("Share of locomotion runs without a complete stride (no steps)", "", True),
+    "duty_factor": ("Stance share per paw in runs that step", "", None),
 }
+# metrics summarised over all sampled motions together (with bootstrap intervals), not averaged per clip
+LOCOMOTION_METRICS = ("moving_fraction", "path_m_per_10s", "planted_while_moving", "stride_law_share", "glide_fraction",
+                      "duty_factor")
+PATH_METRICS = ("median_net_m", "wasserstein_path_m", "wasserstein_net_m")
 Tensor = torch.Tensor
-REFERENCE_METRICS = ("floating_cm", "penetration_cm", "paw_floating_cm", "skating_ratio", "jerk")
+REFERENCE_METRICS = ("floating_cm", "penetration_cm", "paw_floating_cm", "skating_ratio", "jerk", "median_net_m",
+                     *LOCOMOTION_METRICS)
 
 
 @dataclass
 class EvalResult:
-    """Mean metrics over clips, the ground-truth reference, and per-clip values."""
+    """Mean metrics over clips, the ground-truth reference, per-clip values, and bootstrap
+    intervals (``intervals[row][metric] = [lo, hi]``, row ``"model"`` or ``"ground_truth"``)."""
 
     metrics: dict[str, float]
     reference: dict[str, float]
     per_clip: list[dict[str, float]] = field(default_factory=list)
     info: dict[str, Any] = field(default_factory=dict)
     examples: list[dict[str, Any]] = field(default_factory=list)  # a few paths for the plots
+    intervals: dict[str, dict[str, list[float]]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"metrics": self.metrics, "ground_truth_reference": self.reference, "info": self.info, "per_clip": self.per_clip}
+        return {"metrics": self.metrics, "ground_truth_reference": self.reference, "info": self.info, "per_clip": self.per_clip,
+                "intervals": self.intervals}
 
 
 def _physical(g: Tensor, a: Tensor, skeleton, p_bg: Tensor, mask: Tensor, fps: float) -> dict[str, float]:
@@ -68,7 +86,16 @@ def _physical(g: Tensor, a: Tensor, skeleton, p_bg: Tensor, mask: Tensor, fps: f
         "skating_ratio": metrics.skating_ratio(paws, heights, fps, mask),
         "jerk": metrics.jerk(joints, fps),
         "_joints": joints,
+        "_heights": heights,
     }
+
+
+def _locomotion(g: Tensor, a: Tensor, heights: Tensor, skeleton, fps: float) -> list:
+    """Locomotion reports of motions g [N, F, 4, 4], a [N, F, J, 3] with paw sole heights [N, F, P]."""
+    from pets_usd.model.locomotion import analyse_motion
+
+    return [analyse_motion(g[i].double().numpy(), a[i].double().numpy(), fps, skeleton, heights[i].double().numpy())
+            for i in range(g.shape[0])]
 
 
 
@@ -102,9 +129,12 @@ def evaluate(
     Example:
         >>> res = evaluate(load_default_model(), ClipDataset("corpus", split="val"))  # doctest: +SKIP
     """
+    import numpy as np
+    from scipy.stats import wasserstein_distance
     from tqdm import tqdm
 
     from pets_usd.core.species.quad import quad_skeleton
+    from pets_usd.model.locomotion import summarise, window_paths
 
     skeleton = skeleton or quad_skeleton()
     model.eval()
@@ -114,6 +144,7 @@ def evaluate(
     chosen = spread(len(clips), max_clips)
     n = len(chosen)
     per_clip, refs, examples = [], [], []
+    loco_s, loco_gt, win_s, win_gt = [], [], [], []
     for i in tqdm(chosen, desc="eval", disable=not progress):
         c = {k: torch.as_tensor(v) for k, v in clips[i].items()}
         jump = c.get("jump", torch.zeros(c["g"].shape[0], dtype=torch.bool)).bool()
@@ -131,10 +162,15 @@ def evaluate(
         }
         phys = _physical(g_s, a_s, skeleton, c["p_bg"], mask, fps)
         joints = phys.pop("_joints")
+        loco_s += _locomotion(g_s, a_s, phys.pop("_heights"), skeleton, fps)
         row.update(phys)
         path = g_s[:, :, None, :3, 3]
         gt_phys = _physical(c["g"][None], c["a"][None], skeleton, c["p_bg"], mask, fps)
         gt_joints = gt_phys.pop("_joints")[0]
+        loco_gt += _locomotion(c["g"][None], c["a"][None], gt_phys.pop("_heights"), skeleton, fps)
+        steps = c["g"].shape[0] - 1
+        win_s += [window_paths(gi.double().numpy(), steps) for gi in g_s]
+        win_gt.append(window_paths(c["g"].double().numpy(), steps))
         row["apd_path_cm"] = 100 * metrics.apd(path)
         row["apd_joints_cm"] = 100 * metrics.apd(joints)
         row["min_ade_path_cm"] = 100 * metrics.min_ade(path, c["g"][:, None, :3, 3])
@@ -145,12 +181,26 @@ def evaluate(
         if len(examples) < 4:
             examples.append({"gt": c["g"][:, :3, 3].tolist(), "rec": g_rec[0, :, :3, 3].tolist(), "samples": g_s[:, :, :3, 3].tolist()})
     mean = lambda rows, k: float(sum(r[k] for r in rows) / max(1, len(rows)))  # noqa: E731
+    averaged = [k for k in METRICS if k not in LOCOMOTION_METRICS and k not in PATH_METRICS]
+    model_row = {k: mean(per_clip, k) for k in averaged}
+    ref_row = {k: mean(refs, k) for k in REFERENCE_METRICS if k in averaged}
+    s_sum, gt_sum = summarise(loco_s, seed=seed), summarise(loco_gt, seed=seed)
+    model_row.update({k: s_sum[k]["value"] for k in LOCOMOTION_METRICS})
+    ref_row.update({k: gt_sum[k]["value"] for k in LOCOMOTION_METRICS})
+    ws, wg = np.concatenate(win_s) if win_s else np.zeros((0, 2)), np.concatenate(win_gt) if win_gt else np.zeros((0, 2))
+    model_row["median_net_m"] = float(np.median(ws[:, 1])) if len(ws) else float("nan")
+    ref_row["median_net_m"] = float(np.median(wg[:, 1])) if len(wg) else float("nan")
+    for k, col in (("wasserstein_path_m", 0), ("wasserstein_net_m", 1)):
+        model_row[k] = float(wasserstein_distance(ws[:, col], wg[:, col])) if len(ws) and len(wg) else float("nan")
     return EvalResult(
-        metrics={k: mean(per_clip, k) for k in METRICS},
-        reference={k: mean(refs, k) for k in REFERENCE_METRICS},
+        metrics=model_row,
+        reference=ref_row,
         per_clip=per_clip,
-        info={"clips": n, "num_samples": num_samples, "seed": seed, "fps": fps, "floating_limb_points": limb_points},
+        info={"clips": n, "num_samples": num_samples, "seed": seed, "fps": fps, "floating_limb_points": limb_points,
+              "bootstrap": "95 % percentile intervals over sampled motions (model) / clips (ground truth), 2000 resamples"},
         examples=examples,
+        intervals={"model": {k: s_sum[k]["ci"] for k in LOCOMOTION_METRICS},
+                   "ground_truth": {k: gt_sum[k]["ci"] for k in LOCOMOTION_METRICS}},
     )
 
 

@@ -23,7 +23,8 @@ Definitions (see ``../shared/REFERENCE.md``, gait section):
   paw, i.e. stance-to-stance period x speed; relative stride lambda / h against the law
   lambda / h = 2.3 Fr^0.3 (Alexander & Jayes 1983), Fr from the stride's mean speed.
 - **Duty factor**: share of a run's frames a paw is in stance (mean over paws).
-- **Glide**: a run in which no paw changes between stance and swing (no steps at all).
+- **Glide**: a run without one complete step cycle: no paw touches down, lifts off and
+  touches down again within it (the paws never leave contact, or never make it).
 """
 
 from __future__ import annotations
@@ -246,7 +247,7 @@ class RunStats:
         law_ratio: (lambda / h) / (2.3 Fr^0.3) of the mean stride (nan: no stride).
         duty: stance share of its frames, mean over paws.
         strides: number of complete strides (all paws).
-        glide: no paw changes between stance and swing in the run.
+        glide: no complete stride in the run (no paw touches down twice).
     """
 
     start: int
@@ -274,7 +275,7 @@ def _run_stats(start: int, stop: int, stance: np.ndarray, step: np.ndarray, spee
         down = start + np.flatnonzero(st[1:, p] & ~st[:-1, p]) + 1  # touch-downs inside the run
         lams += [cum[b] - cum[a] for a, b in zip(down[:-1], down[1:])]
         periods += [(b - a) / fps for a, b in zip(down[:-1], down[1:])]
-    glide = not bool((st[1:] != st[:-1]).any())
+    glide = not lams
     duty = float(st.mean())
     if not lams:
         return RunStats(start, stop, float(np.median(froude(speed[start:stop], h))), float("nan"), float("nan"), duty, 0, glide)
@@ -441,7 +442,7 @@ SUMMARY: dict[str, tuple[str, Callable[[Sequence[LocomotionReport]], float]]] = 
                          lambda rs: _pooled_runs(rs, lambda r: float(r.within_law))),
     "stride_law_ratio": ("median (lambda/h) / (2.3 Fr^0.3) over runs with strides",
                          lambda rs: _median([r.law_ratio for rep in rs for r in rep.runs if r.strides])),
-    "glide_fraction": ("share of runs with no stance-swing change", lambda rs: _pooled_runs(rs, lambda r: float(r.glide))),
+    "glide_fraction": ("share of runs without a complete stride", lambda rs: _pooled_runs(rs, lambda r: float(r.glide))),
     "duty_factor": ("stance share per paw in runs that step (mean over runs)",
                     lambda rs: _pooled_runs(rs, lambda r: r.duty, lambda r: not r.glide)),
 }

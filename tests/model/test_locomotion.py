@@ -161,3 +161,19 @@ def test_sway_on_planted_paws_is_a_glide_too():
     rep = L.analyse_motion(root, so3, fps, SK)
     assert len(rep.runs) >= 1 and all(r.glide and r.duty == 1.0 for r in rep.runs)
     assert rep.planted_while_moving == 1.0
+
+
+def test_one_planted_moment_is_not_a_step():
+    """A glide in which one paw stops for 4 frames once (a touch-down, a lift-off, no second
+    touch-down): still no complete stride, so still a glide; its duty is that paw's 4 frames."""
+    fps, n = 30.0, 61
+    root = np.repeat(np.eye(4)[None], n, 0)
+    root[:, 2, 3], root[:, 1, 3] = np.arange(n) * 0.6 / fps, -0.03
+    home = np.stack([RIG.home[:, 0], np.zeros(4), RIG.home[:, 1]], -1)
+    feet = home[None] + root[:, None, :3, 3] * [1, 0, 1]  # every paw carried along with the body
+    feet[30:34, 0] = feet[30, 0]  # ... but the left fore stops for 4 frames
+    so3 = solve_legs(SK, RIG.legs, root, np.zeros((n, SK.num_joints, 3)), feet, np.repeat(np.eye(3)[None, None], n, 0).repeat(4, 1))
+    rep = L.analyse_motion(root, so3, fps, SK)
+    assert len(rep.runs) == 1 and rep.runs[0].glide and rep.runs[0].strides == 0
+    # 4 stopped frames give 3 or 4 stance frames (central differences see the stop's two edges)
+    assert 2 / (4 * n) <= rep.runs[0].duty <= 4 / (4 * n)
