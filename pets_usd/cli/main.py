@@ -38,7 +38,6 @@ COMMANDS: list[tuple[str, str]] = [
     ("train", "train the motion model (Trajectory VAE + Articulation VAE)"),
     ("eval", "evaluate a checkpoint with the paper's metrics and physical ones"),
     ("eval_scene", "run the generator on stages and measure locomotion, contact, seams and diversity"),
-    ("eval_scene", "run the generator on stages and measure locomotion, contact, seams and diversity"),
     ("generate", "generate animation layers for a pet on any USD stage"),
     ("render", "render a USD stage with Mitsuba 3 (EXR/PNG/GIF/MP4, contact sheet)"),
     ("demo", "one command to a rendered cat in a room on embedded defaults"),
