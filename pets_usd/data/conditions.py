@@ -40,6 +40,11 @@ class ConditionConfig:
         n_bg: background points sampled area-weighted from the scene.
         n_limb: limb vertices of the pet's rest mesh.
         radius: background triangles within this horizontal distance (metres) of the start are sampled.
+        body_units: lengths in units of the pet's body scale (see the module docstring).
+        history_frames: root poses before the clip given as its history (0 = none).
+        near_share: share of P_bg drawn within ``near_radius`` of the start (denser where the paws
+            touch; 0 = uniform over the crop).
+        near_radius: that radius for the template cat (metres; scaled by the body scale).
     """
 
     n_bg: int = 2048
@@ -47,6 +52,23 @@ class ConditionConfig:
     radius: float = 3.0
     body_units: bool = False
     history_frames: int = 0
+    near_share: float = 0.0
+    near_radius: float = 0.6
+
+
+def sample_background(pts: np.ndarray, faces: np.ndarray, centre: np.ndarray, config: "ConditionConfig",
+                      scale: float, rng: np.random.Generator) -> np.ndarray:
+    """P_bg in world coordinates [n_bg, 3]: area-weighted over the cropped triangles, with
+    ``near_share`` of the points within ``near_radius`` x ``scale`` (horizontally) of ``centre``,
+    where the paws are (rejection from an 8x oversample; any shortfall is filled with far points).
+    """
+    n_near = int(round(config.n_bg * config.near_share))
+    if n_near == 0:
+        return sample_surface(pts, faces, config.n_bg, rng)
+    cand = sample_surface(pts, faces, 8 * n_near, rng)
+    d = cand[:, [0, 2]] - centre[[0, 2]]
+    near = cand[np.einsum("ij,ij->i", d, d) < (config.near_radius * scale) ** 2][:n_near]
+    return np.concatenate([near, sample_surface(pts, faces, config.n_bg - len(near), rng)])
 
 
 def to_body_units(poses: np.ndarray, scale: float) -> np.ndarray:
@@ -185,11 +207,11 @@ def build_conditions(scene: SceneMesh, start_pose: np.ndarray, template: CatTemp
     rng = rng or np.random.default_rng(0)
     frame = start_frame(start_pose)
     pts, faces = crop_near(scene, start_pose[:3, 3], config.radius)
-    world_bg = sample_surface(pts, faces, config.n_bg, rng)
+    s = float(template.skeleton.body_scale) if config.body_units else 1.0
+    world_bg = sample_background(pts, faces, start_pose[:3, 3], config, s, rng)
     inv = invert_rigid(frame)
     centre_world = transform_points(start_pose, body_centre(template)[None])
     d_fg = distance_to_scene(pts, faces, centre_world)
-    s = float(template.skeleton.body_scale) if config.body_units else 1.0
     goal_local = np.zeros(3) if goal is None else transform_points(inv, np.asarray(goal, dtype=np.float64)[None])[0]
     out = {
         "p_bg": (transform_points(inv, world_bg) / s).astype(np.float32),

@@ -70,6 +70,7 @@ class DataConfig:
         max_shift: largest augmentation translation (metres).
         body_units: lengths in units of the pet's body scale (see pets_usd.data.conditions).
         history_frames: root poses before each window given as its history (0 = none).
+        near_share: share of P_bg drawn near the start (see pets_usd.data.conditions).
     """
 
     T: int = 64
@@ -84,6 +85,7 @@ class DataConfig:
     max_shift: float = 2.0
     body_units: bool = False
     history_frames: int = 0
+    near_share: float = 0.0
 
 
 @dataclass
@@ -331,7 +333,8 @@ class ClipDataset:
             scene = SceneMesh(pts, scene.faces)
         past, root = root[: s - h0], root[s - h0 :]
         labels = clip.labels[s : s + T + 1]
-        cfg = ConditionConfig(self.config.n_bg, self.config.n_limb, self.config.radius, self.config.body_units, H)
+        cfg = ConditionConfig(self.config.n_bg, self.config.n_limb, self.config.radius, self.config.body_units, H,
+                              self.config.near_share)
         cond = build_conditions(scene, root[0], self._templates[clip.asset_id], cfg, rng, past=past,
                                 goal=root[-1][:3, 3], goal_label=int(labels[-1]))
         g = to_body_units(invert_rigid(cond["start_frame"])[None] @ root, cond["body_scale"])

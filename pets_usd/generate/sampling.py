@@ -3,8 +3,8 @@
 The Python API a studio tool embeds (the ``pets-usd generate`` command is a thin
 layer over :func:`generate`):
 
-    >>> from pets_usd.generate.sampling import GenerateConfig, generate   # doctest: +SKIP
-    >>> result = generate("room.usda", "cat.usda", "shot.usda",
+    >>> from pets_usd.generate.sampling import GenerateConfig, generate
+    >>> result = generate("room.usda", "cat.usda", "shot.usda",  # doctest: +SKIP
     ...                   GenerateConfig(samples=3, seconds=6, seed=1), auto_start=True)
     >>> sorted(result.animations)                                # doctest: +SKIP
     ['sample_0', 'sample_1', 'sample_2']
@@ -145,7 +145,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     steps = cfg.num_steps
     clips = max(1, int(np.ceil((num_frames - 1) / steps)))
     cond_cfg = ConditionConfig(n_bg=cfg.num_bg_points, n_limb=cfg.num_limb_points, body_units=cfg.body_units,
-                               history_frames=cfg.history_frames)
+                               history_frames=cfg.history_frames, near_share=cfg.bg_near_share)
     keys = ["p_bg", "p_limb", "d_fg", "g0"] + (["hist"] if cfg.history_frames else []) + (["goal", "goal_mask"] if cfg.use_goal else [])
     motions = []
     bar = None

@@ -22,6 +22,7 @@ LEGACY_VALUES: dict[str, Any] = {
     "goal_dropout": 0.0,
     "conditional_prior": False,
     "articulation_decoded_fraction": 0.0,
+    "bg_near_share": 0.0,
 }
 
 
@@ -89,6 +90,9 @@ class ModelConfig:
     # (posterior reconstruction, no gradient) instead of the ground truth: the articulation
     # learns to step on the trajectories it will be given at sampling time
     articulation_decoded_fraction: float = 0.5
+    # share of P_bg drawn within 0.6 m (x body scale) of the start, where the paws touch (0 = the
+    # paper's uniform sampling of the 3 m crop); see pets_usd.data.conditions.sample_background
+    bg_near_share: float = 0.5
     # ablation switches (paper Table 1)
     use_cdd: bool = True  # False: "w/o floating loss"
     use_dfg: bool = True  # False: "w/o D_fg" (D_fg enters neither encoder nor decoder)
@@ -144,7 +148,7 @@ class ModelConfig:
             raise ValueError("time_dim must be even")
         if self.history_frames < 0:
             raise ValueError("history_frames must be >= 0")
-        for name in ("goal_dropout", "articulation_decoded_fraction"):
+        for name in ("goal_dropout", "articulation_decoded_fraction", "bg_near_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1]")
         from pets_usd.core.motion import BEHAVIOURS

@@ -154,6 +154,8 @@ def evaluate(
         g_rec, _ = model.reconstruct(batch)
         gen = torch.Generator().manual_seed(seed * 100_003 + i)
         cond = {"p_bg": c["p_bg"], "p_limb": c["p_limb"], "d_fg": c["d_fg"], "g0": c["g"][0], "a0": c["a"][0]}
+        # the clip's past, as a chained clip gets it; no goal: the paper's metrics are of free samples
+        cond.update({k: c[k] for k in ("hist", "a_prev") if k in c})
         g_s, a_s = model.sample(cond, num_samples, gen)
         row = {
             "recon_l1_cm": 100 * metrics.recon_l1(g_rec[0], c["g"]),

@@ -427,7 +427,7 @@ def open_clip_dataset(folder: str | os.PathLike, model_cfg: ModelConfig, split: 
 
     base = dict(T=model_cfg.num_steps, n_bg=model_cfg.num_bg_points, n_limb=model_cfg.num_limb_points,
                 cache_dir=os.environ.get("PETS_USD_CACHE") or None, body_units=model_cfg.body_units,
-                history_frames=model_cfg.history_frames)
+                history_frames=model_cfg.history_frames, near_share=model_cfg.bg_near_share)
     if training:
         train_set = ClipDataset(folder, DataConfig(**base, augment=True), split="train", progress=progress)
         val_set = ClipDataset(folder, DataConfig(**base, augment=False), split="val")
