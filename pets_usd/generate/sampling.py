@@ -39,6 +39,9 @@ class GenerateConfig:
         use_cache: reuse the cached scene geometry of an unchanged stage.
         contact_cleanup: after each clip, move the root vertically so planted paws rest on the
             support surface (see :mod:`pets_usd.generate.contact`); False = the raw model output.
+        asset_paths: how the shot writes its references: ``"auto"`` (relative under the shot's
+            folder, absolute elsewhere), ``"relative"`` or ``"absolute"``
+            (:func:`pets_usd.usd.shot.shot_asset_path`).
     """
 
     samples: int = 3
@@ -48,6 +51,7 @@ class GenerateConfig:
     time: float | None = None
     use_cache: bool = True
     contact_cleanup: bool = True
+    asset_paths: str = "auto"
 
 
 @dataclass
@@ -334,7 +338,7 @@ def generate(
             written.append(write_animation(motion, path, template.skeleton, frame=frame, provenance=prov, force=force))
         end = float(motions[0].num_frames - 1)
         written.append(write_shot(output, scene, pet, anim_paths, frame, fps_scene, 0.0, end, force=force,
-                                  goals=plan.shot_goals))
+                                  goals=plan.shot_goals, asset_paths=config.asset_paths))
     timings["authoring"] = time.perf_counter() - t0
     return GenerateResult(output, anim_paths, dict(zip(anim_paths, motions)), start_pose, timings, from_cache, plan)
 

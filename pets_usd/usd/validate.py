@@ -60,3 +60,26 @@ def validate_layer(path_or_stage) -> list[ValidationIssue]:
                       for s in err.GetSites())
         issues.append(ValidationIssue(str(err.GetIdentifier()), err.GetMessage(), tuple(s for s in sites if s)))
     return issues
+
+
+def assert_valid(path_or_stage) -> None:
+    """Raise AssertionError listing every UsdValidation error of a stage or USD file (none: returns).
+
+    Example:
+        >>> from pxr import Usd, UsdGeom
+        >>> stage = Usd.Stage.CreateInMemory()
+        >>> stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/A").GetPrim())
+        >>> UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+        True
+        >>> UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+        True
+        >>> assert_valid(stage)
+    """
+    issues = validate_layer(path_or_stage)
+    if issues:
+        name = path_or_stage.GetRootLayer().identifier if isinstance(path_or_stage, Usd.Stage) else os.fspath(path_or_stage)
+        listing = "\n".join(f"  {i}" for i in issues[:20]) + (f"\n  ... {len(issues) - 20} more" if len(issues) > 20 else "")
+        raise AssertionError(f"{name}: {len(issues)} UsdValidation error{'s' if len(issues) != 1 else ''}:\n{listing}")
+
+
+__all__ = ["ValidationIssue", "assert_valid", "validate_layer"]

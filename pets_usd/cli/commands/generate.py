@@ -22,6 +22,9 @@ def add_parser(sub, name, help_text):
     p.add_argument("--no-contact-cleanup", action="store_true",
                    help="write the raw model output (no root-height correction keeping planted paws on surfaces)")
     p.add_argument("-o", "--output", required=True, metavar="SHOT", help="shot layer to write (.usda)")
+    p.add_argument("--asset-paths", choices=("auto", "relative", "absolute"), default="auto",
+                   help="how the shot references its layers: auto = relative under the shot's folder, absolute "
+                        "elsewhere (the folder can move); relative or absolute always (default auto)")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_goal_arguments(p)
@@ -81,7 +84,7 @@ def run(args) -> int:
 
     cfg = GenerateConfig(samples=args.samples, seconds=args.seconds, seed=args.seed, checkpoint=args.checkpoint,
                          time=args.time, use_cache=not args.no_cache,
-                         contact_cleanup=not args.no_contact_cleanup)
+                         contact_cleanup=not args.no_contact_cleanup, asset_paths=args.asset_paths)
     result = generate(args.scene, args.pet, args.output, cfg, start=args.start, auto_start=args.auto_start,
                       force=args.force, progress=not args.quiet, direction=_direction(args), wander=not args.no_wander)
     timings = {**result.timings, "total": time.perf_counter() - t0}
