@@ -3,7 +3,7 @@ PYTHON ?= python3
 PIP ?= $(PYTHON) -m pip
 DEMO_OUT ?= out/demo
 
-.PHONY: install demo test bench schema
+.PHONY: install demo test bench bench-cycles-venv schema
 
 install:
 	@if command -v apt-get >/dev/null 2>&1 && ! ldconfig -p 2>/dev/null | grep -q libLLVM.so.19; then \
@@ -11,7 +11,7 @@ install:
 		{ echo "make install: apt-get could not install libllvm19 (Mitsuba's llvm_ad_rgb needs it; without it every 'auto' render is scalar_rgb)" >&2; exit 1; }; \
 	fi
 	$(PIP) install -q torch==2.13.0
-	$(PIP) install -q -e ".[dev,fast]"
+	$(PIP) install -q -e ".[dev,fast,denoise]"
 
 demo: install
 	$(PYTHON) -m pets_usd.cli demo -o $(DEMO_OUT) --force
@@ -26,6 +26,11 @@ bench:
 	$(PYTHON) benchmarks/bench_model.py
 	$(PYTHON) benchmarks/bench_synth.py
 	$(PYTHON) benchmarks/bench_scale.py
+
+# Blender Cycles for benchmarks/bench_render.py, in its own venv (bpy 5.0.1 pins numpy < 2).
+bench-cycles-venv:
+	test -x .venv-blender/bin/python || $(PYTHON) -m venv .venv-blender
+	.venv-blender/bin/pip install -q bpy==5.0.1
 
 schema:
 	$(PYTHON) -m pets_usd.usd.plugins.generate_schema

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 DESCRIPTION = (
     "Render any USD stage on the CPU with Mitsuba 3: meshes (skinned ones posed by UsdSkel at every frame), "
     "UsdPreviewSurface materials, UsdLux lights (a default rig when there are none) and UsdGeom cameras. "
@@ -41,6 +43,9 @@ def add_parser(sub, name, help_text):
     p.add_argument("--exposure", type=float, default=0.0, metavar="STOPS", help="display exposure for PNG/GIF/MP4 (EXR stays linear)")
     p.add_argument("--fps", type=float, metavar="FPS", help="movie frame rate (default: the stage's timeCodesPerSecond / STEP)")
     p.add_argument("--seed", type=int, default=0, help="sampler seed (same seed, identical images; default 0)")
+    p.add_argument("--denoise", action=argparse.BooleanOptionalAction, default=True,
+                   help="denoise PNG/GIF/MP4 frames with Open Image Denoise, guided by albedo and normal AOVs "
+                        "(EXR keeps the raw beauty with the AOVs as further parts; default on)")
     add_force(p, "overwrite existing output files")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -62,7 +67,7 @@ def run(args) -> int:
             formats=tuple(args.format.split(",")), contact_sheet=args.contact_sheet,
             contact_sheet_frames=args.contact_sheet_frames, variant_selections=dict(args.variant_set),
             textures=dict(args.texture), working_space=args.working_space, exposure=args.exposure, fps=args.fps,
-            seed=args.seed, force=args.force, progress=not args.quiet,
+            seed=args.seed, force=args.force, progress=not args.quiet, denoise=args.denoise,
         )
     except ValueError as exc:
         raise CLIError(str(exc)) from None
