@@ -5,12 +5,18 @@ over "Cat"                      root trajectory: xformOp:translate, xformOp:orie
                                 and, on non-canonical stages, static xformOp:scale:units and
                                 xformOp:rotateX:upAxis converting the Y-up metre asset
     over "Skel"                 rel skel:animationSource = </Cat/Motion>
-    def SkelAnimation "Motion"  joints, translations/rotations/scales (all time-sampled),
-                                PetsBehaviorAPI (pets:behavior, time-sampled), PetsProvenanceAPI
+    def SkelAnimation "Motion"  joints, translations/rotations/scales, PetsBehaviorAPI
+                                (pets:behavior, a sample where the label changes), PetsProvenanceAPI
 ```
 Frame ``i`` of a motion is time code ``start + i``; ``timeCodesPerSecond`` is its fps.
 Time samples are written at the Sdf level inside one ``Sdf.ChangeBlock``, which is
 what makes long animations fast (see benchmarks/bench_authoring.py).
+
+Authoring is sparse, the idea of ``UsdUtils.SparseValueWriter``: a channel whose value is
+the same at every frame (the joint translations and scales always, the root ops of a pet
+that stays put, the rotations of a frozen pose, a single behaviour label) is written once
+as its default instead of at every time code; every other channel is sampled at every
+frame. Composed values are identical at every time code (a default holds at all times).
 """
 
 from __future__ import annotations
@@ -39,6 +45,20 @@ def set_time_samples(layer: Sdf.Layer, attr_path: Sdf.Path, times: np.ndarray, v
     """Author many time samples of one attribute at the Sdf level (call inside an Sdf.ChangeBlock)."""
     for t, v in zip(times, values):
         layer.SetTimeSample(attr_path, float(t), v)
+
+
+def author_channel(layer: Sdf.Layer, spec: Sdf.AttributeSpec, times: np.ndarray, values: np.ndarray, to_vt) -> bool:
+    """Author one channel sparsely: its default when ``values`` [T, ...] is constant, else a sample per frame.
+
+    ``to_vt`` converts one frame's value (``values[i]``) to what USD stores. Returns True when
+    time samples were written. Call inside an ``Sdf.ChangeBlock``.
+    """
+    values = np.asarray(values)
+    if len(values) and (values == values[0]).all():
+        spec.default = to_vt(values[0])
+        return False
+    set_time_samples(layer, spec.path, times, [to_vt(v) for v in values])
+    return True
 
 
 def _attr_spec(prim: Sdf.PrimSpec, name: str, type_name, variability=Sdf.VariabilityVarying) -> Sdf.AttributeSpec:
@@ -87,8 +107,8 @@ def write_animation(
         ops = [OP_TRANSLATE, OP_ORIENT]
         t_attr = _attr_spec(root, OP_TRANSLATE, Sdf.ValueTypeNames.Double3)
         o_attr = _attr_spec(root, OP_ORIENT, Sdf.ValueTypeNames.Quatd)
-        set_time_samples(layer, t_attr.path, times, [Gf.Vec3d(*v) for v in trans.tolist()])
-        set_time_samples(layer, o_attr.path, times, [Gf.Quatd(q[0], q[1], q[2], q[3]) for q in orient.tolist()])
+        author_channel(layer, t_attr, times, trans, lambda v: Gf.Vec3d(*v.tolist()))
+        author_channel(layer, o_attr, times, orient, lambda q: Gf.Quatd(*q.tolist()))
         if frame.meters_per_unit != 1.0:
             ops.append(OP_UNITS)
             s = 1.0 / frame.meters_per_unit
@@ -111,19 +131,21 @@ def write_animation(
         tr = _attr_spec(anim, "translations", Sdf.ValueTypeNames.Float3Array)
         ro = _attr_spec(anim, "rotations", Sdf.ValueTypeNames.QuatfArray)
         sc = _attr_spec(anim, "scales", Sdf.ValueTypeNames.Half3Array)
-        const_t = Vt.Vec3fArray.FromNumpy(local_t)
-        const_s = Vt.Vec3hArray.FromNumpy(np.ones((skeleton.num_joints, 3), dtype=np.float16))
-        set_time_samples(layer, tr.path, times, [const_t] * len(times))
-        set_time_samples(layer, ro.path, times, [Vt.QuatfArray.FromNumpy(q) for q in quats])
-        set_time_samples(layer, sc.path, times, [const_s] * len(times))
+        # The rig's joint translations and unit scales hold for the whole motion: one default each.
+        tr.default = Vt.Vec3fArray.FromNumpy(local_t)
+        sc.default = Vt.Vec3hArray.FromNumpy(np.ones((skeleton.num_joints, 3), dtype=np.float16))
+        author_channel(layer, ro, times, quats, Vt.QuatfArray.FromNumpy)
         if motion.labels is not None:
             beh = _attr_spec(anim, ATTR_BEHAVIOR, Sdf.ValueTypeNames.Token)
             beh.custom = False
-            prev = None
-            for t, label in zip(times, motion.labels):
-                if label != prev:
-                    layer.SetTimeSample(beh.path, float(t), label)
-                    prev = label
+            if len(set(motion.labels)) == 1:
+                beh.default = motion.labels[0]
+            else:  # tokens hold their value: a sample where the label changes
+                prev = None
+                for t, label in zip(times, motion.labels):
+                    if label != prev:
+                        layer.SetTimeSample(beh.path, float(t), label)
+                        prev = label
     stage = Usd.Stage.Open(layer)
     anim_prim = stage.GetPrimAtPath(anim_path)
     if motion.labels is not None:
@@ -147,6 +169,22 @@ def _find_root(stage: Usd.Stage, prim_path: str | None, source: str) -> Usd.Prim
         if prim.IsA(UsdSkel.Root):
             return prim
     raise InputError(source, "no SkelRoot prim found")
+
+
+def _motion_times(stage: Usd.Stage, root: Usd.Prim, anim: UsdSkel.Animation) -> list:
+    """The frames of a (sparsely authored) motion: every time code any channel is sampled at.
+
+    A constant channel is a default, so the frames are the union of the varying channels'
+    samples; a motion with no varying channel spans the stage's start..end time codes.
+    """
+    attrs = [anim.GetRotationsAttr(), anim.GetTranslationsAttr(), anim.GetScalesAttr()]
+    attrs += [a for a in root.GetAttributes() if a.GetName().startswith("xformOp:")]
+    times = sorted({t for a in attrs if a for t in a.GetTimeSamples()})
+    if times:
+        return times
+    if stage.HasAuthoredTimeCodeRange() and stage.GetEndTimeCode() > stage.GetStartTimeCode():
+        return [float(t) for t in np.arange(stage.GetStartTimeCode(), stage.GetEndTimeCode() + 0.5)]
+    return [Usd.TimeCode.Default()]
 
 
 def read_animation(path_or_stage, prim_path: str | None = None, skeleton: Skeleton | None = None) -> Motion:
@@ -183,7 +221,7 @@ def read_animation(path_or_stage, prim_path: str | None = None, skeleton: Skelet
         raise InputError(source, f"{anim.GetPath()}: animation lacks joints {missing[:3]}")
     order = np.array([anim_joints.index(t) for t in tokens])
     rot_attr = anim.GetRotationsAttr()
-    times = rot_attr.GetTimeSamples() or [Usd.TimeCode.Default()]
+    times = _motion_times(stage, root, anim)
     xformable = UsdGeom.Xformable(root)
     quats = np.stack([np.asarray(rot_attr.Get(t), dtype=np.float64) for t in times])[:, order][..., [3, 0, 1, 2]]
     so3 = quaternion_to_axis_angle(quats)
