@@ -68,6 +68,9 @@ def _to_canonical(p_stage, frame) -> np.ndarray:
 def prim_top(stage, text: str, frame, affordances: Affordances, time=None) -> tuple[np.ndarray | None, str]:
     """The top surface spot [3] (canonical) of a prim, or (None, reason).
 
+    On failure :attr:`prim_top.where` holds the prim's world position (canonical) when it has
+    one, for the nearest-spot hint.
+
     ``text`` is a prim path, or ``PATH[INDEX]`` for instance INDEX of a PointInstancer. The prim's
     world bounds (``UsdGeom.BBoxCache``, default and render purposes) give its footprint and height
     range; among the surfaces inside the footprint above its base, the top one is the highest of
@@ -82,9 +85,13 @@ def prim_top(stage, text: str, frame, affordances: Affordances, time=None) -> tu
         prim = stage.GetPrimAtPath(path)
     except Exception:  # malformed path
         prim = None
+    prim_top.where = None
     if not prim:
         return None, f"prim {path} does not exist in the scene"
     time = Usd.TimeCode.EarliestTime() if time is None else Usd.TimeCode(time)
+    if prim.IsA(UsdGeom.Xformable):
+        t = UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time).ExtractTranslation()
+        prim_top.where = _to_canonical([t[0], t[1], t[2]], frame)
     cache = UsdGeom.BBoxCache(time, [UsdGeom.Tokens.default_, UsdGeom.Tokens.render], useExtentsHint=False)
     if index is not None:
         if not prim.IsA(UsdGeom.PointInstancer):
@@ -102,6 +109,7 @@ def prim_top(stage, text: str, frame, affordances: Affordances, time=None) -> tu
     corners = np.array([[x, y, z] for x in (lo_s[0], hi_s[0]) for y in (lo_s[1], hi_s[1]) for z in (lo_s[2], hi_s[2])])
     can = np.array([_to_canonical(c, frame) for c in corners])
     lo, hi = can.min(0), can.max(0)
+    prim_top.where = 0.5 * (lo + hi)
     cfg = affordances.config
     tol = cfg.step
     n = affordances.nodes
@@ -175,6 +183,7 @@ def resolve_direction(direction: Direction, affordances: Affordances, query, sta
         if beat.goal_prim is not None:
             point, why = prim_top(stage, beat.goal_prim, frame, affordances, time)
             node = None if point is None else affordances.node_at(point, 1e-6)
+            point = prim_top.where if point is None else point
         else:
             point = _to_canonical(beat.goal, frame)
             node, why = _locate(point, affordances, query)
@@ -396,7 +405,10 @@ def plan_shot(stage, scene_label: str, query, skeleton, start_pose: np.ndarray, 
     shot_goals, where = [], start_pose[:3, 3]
     for i, g in enumerate(goals):
         where = g.position if g.position is not None else where
-        p = (frame.canonical_to_stage() @ np.append(where, 1.0))[:3]
+        # a point goal is authored where it was placed (a TD's edit survives a round trip); a prim
+        # goal where its top surface was found
+        p = np.asarray(g.beat.goal, dtype=np.float64) if g.beat.goal is not None else \
+            (frame.canonical_to_stage() @ np.append(where, 1.0))[:3]
         shot_goals.append(ShotGoal(tuple(float(v) for v in p), i, g.beat.behavior or "", float(g.beat.wait),
                                    g.beat.goal_prim or "", g.position is None))
     return ShotPlan(planner, goals, shot_goals, aff, hit)

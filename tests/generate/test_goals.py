@@ -1,0 +1,196 @@
+"""Goals on real USD stages: prim tops through PointInstancers and Z-up centimetre stages, bad goals
+(one line, nearest reachable spot, nothing written), /Shot/Goals authored and validated, and a moved
+goal prim steering the regenerated motion's target."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from pxr import Gf, Usd, UsdGeom, Vt
+
+from pets_usd.core.errors import InputError
+from pets_usd.core.species.template import default_cat
+from pets_usd.generate.affordances import build_affordances
+from pets_usd.generate.direction import Direction, direction_from_shot_goals
+from pets_usd.generate.goals import prim_top
+from pets_usd.generate.sampling import GenerateConfig, generate
+from pets_usd.generate.scene_query import SceneQuery
+from pets_usd.model.checkpoint import save_model
+from pets_usd.model.config import ModelConfig
+from pets_usd.model.motion_model import MotionModel
+from pets_usd.usd.asset import write_cat_asset
+from pets_usd.usd.scene import read_scene_geometry
+from pets_usd.usd.shot import read_shot_goals
+from pets_usd.usd.stage import StageFrame
+from pets_usd.usd.validate import validate_layer
+
+# Stage-authored heights are exact in float32 at these magnitudes; 1 mm covers the cm stage's
+# float32 points (300 cm * 6e-8 = 2e-5 cm) with a wide margin.
+HEIGHT_TOL = 1e-3
+# The spot is the cell of the top surface nearest its middle: within one cell (0.05 m) of it.
+XZ_TOL = 0.05
+
+SOFA = ((1.5, 0.225, 0.0), (1.6, 0.45, 0.8))  # centre, size (canonical metres): top at 0.45
+PILLAR = ((-2.0, 1.0, -2.0), (0.8, 2.0, 0.8))  # top at 2 m: beyond a cat's 1 m jump
+STOOLS = [(-1.5, 1.5, 1.0), (0.0, 2.0, 1.0), (1.5, 2.0, 1.4)]  # x, z, height scale of a 0.5 m cube
+
+
+def furnished_stage(path, up="Y", mpu=1.0):
+    """Floor, a sofa-sized box, a pillar, an empty Xform and a PointInstancer of three stools."""
+    s = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(s, up)
+    UsdGeom.SetStageMetersPerUnit(s, mpu)
+    s.SetDefaultPrim(UsdGeom.Xform.Define(s, "/World").GetPrim())
+    k = 1 / mpu
+
+    def stage_vec(v, size=False):
+        x, y, z = v
+        return (x * k, z * k, y * k) if up == "Z" and size else ((x * k, -z * k, y * k) if up == "Z" else (x * k, y * k, z * k))
+
+    def box(name, centre, size):
+        c = UsdGeom.Cube.Define(s, f"/World/{name}")
+        c.CreateSizeAttr(1.0)
+        c.AddTranslateOp().Set(Gf.Vec3d(*stage_vec(centre)))
+        c.AddScaleOp().Set(Gf.Vec3f(*stage_vec(size, size=True)))
+
+    box("Floor", (0, -0.05, 0), (6, 0.1, 6))
+    box("Sofa", *SOFA)
+    box("Pillar", *PILLAR)
+    UsdGeom.Xform.Define(s, "/World/Marker")
+    inst = UsdGeom.PointInstancer.Define(s, "/World/Stools")
+    proto = UsdGeom.Xform.Define(s, "/World/Stools/Protos/Stool")
+    cube = UsdGeom.Cube.Define(s, "/World/Stools/Protos/Stool/Seat")
+    cube.CreateSizeAttr(1.0)
+    cube.AddTranslateOp().Set(Gf.Vec3d(*stage_vec((0, 0.25, 0))))
+    cube.AddScaleOp().Set(Gf.Vec3f(*stage_vec((0.5, 0.5, 0.5), size=True)))
+    inst.CreatePrototypesRel().SetTargets([proto.GetPath()])
+    inst.CreateProtoIndicesAttr(Vt.IntArray([0, 0, 0]))
+    inst.CreatePositionsAttr(Vt.Vec3fArray([Gf.Vec3f(*stage_vec((x, 0, z))) for x, z, _ in STOOLS]))
+    # instance scales are unitless: only their axes follow the stage's up axis
+    inst.CreateScalesAttr(Vt.Vec3fArray([Gf.Vec3f(*((1, 1, h) if up == "Z" else (1, h, 1))) for _, _, h in STOOLS]))
+    s.Save()
+    return path
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("goals")
+    write_cat_asset(default_cat(), d / "cat.usda")
+    torch.manual_seed(0)
+    save_model(MotionModel(ModelConfig(num_steps=16, pointnet_widths=(16, 32), code_dim=32, channels=32, hidden=64,
+                                       time_dim=16)), d / "ckpt")
+    return d
+
+
+def _affordances(path):
+    stage = Usd.Stage.Open(str(path))
+    query = SceneQuery(read_scene_geometry(stage))
+    return stage, query, build_affordances(query)
+
+
+@pytest.mark.parametrize("up, mpu", [("Y", 1.0), ("Z", 0.01)])
+def test_goal_prim_on_point_instancer_instance_and_box(tmp_path, up, mpu):
+    stage, _, aff = _affordances(furnished_stage(tmp_path / "room.usda", up, mpu))
+    frame = StageFrame.from_stage(stage)
+    for i, (x, z, h) in enumerate(STOOLS):
+        p, why = prim_top(stage, f"/World/Stools[{i}]", frame, aff)
+        assert why == "" and p is not None
+        assert abs(p[1] - 0.5 * h) < HEIGHT_TOL, (i, p)
+        assert np.hypot(p[0] - x, p[2] - z) <= XZ_TOL, (i, p)
+    p, _ = prim_top(stage, "/World/Sofa", frame, aff)
+    assert abs(p[1] - 0.45) < HEIGHT_TOL and np.hypot(p[0] - SOFA[0][0], p[2] - SOFA[0][2]) <= XZ_TOL
+    # the same spot in the stage's own units and axes
+    stage_p = (frame.canonical_to_stage() @ np.append(p, 1.0))[:3]
+    up_i = 2 if up == "Z" else 1
+    assert abs(stage_p[up_i] - 0.45 / mpu) < HEIGHT_TOL / mpu
+
+
+def test_prim_top_reasons(tmp_path):
+    stage, _, aff = _affordances(furnished_stage(tmp_path / "room.usda"))
+    frame = StageFrame.from_stage(stage)
+    assert "does not exist" in prim_top(stage, "/World/Nope", frame, aff)[1]
+    assert "no geometry" in prim_top(stage, "/World/Marker", frame, aff)[1]
+    assert "has 3 instances" in prim_top(stage, "/World/Stools[7]", frame, aff)[1]
+    assert "not a PointInstancer" in prim_top(stage, "/World/Sofa[0]", frame, aff)[1]
+
+
+BAD_GOALS = [
+    ({"goal": [9, 0, 9]}, "goal 9,0,9: off the stage"),
+    ({"goal": [1.5, 0.2, 0.0]}, "goal 1.5,0.2,0: inside furniture"),
+    ({"goal_prim": "/World/Pillar"}, "goal prim /World/Pillar: no route from the start"),
+    ({"goal_prim": "/World/Nope"}, "goal prim /World/Nope: prim /World/Nope does not exist"),
+    ({"goal_prim": "/World/Marker"}, "goal prim /World/Marker: prim /World/Marker has no geometry (no top surface)"),
+]
+
+
+@pytest.mark.parametrize("beat, message", BAD_GOALS, ids=[m.split(":")[1].strip() for _, m in BAD_GOALS])
+def test_bad_goal_gives_one_line_reason_and_writes_nothing(workdir, tmp_path, beat, message):
+    room = furnished_stage(tmp_path / "room.usda")
+    out = tmp_path / "out"
+    out.mkdir()
+    cfg = GenerateConfig(samples=1, seconds=1.0, checkpoint=str(workdir / "ckpt"), use_cache=False)
+    with pytest.raises(InputError) as err:
+        generate(room, workdir / "cat.usda", out / "shot.usda", cfg, start="0,0,0,0", direction=Direction.from_data([beat]))
+    text = str(err.value)
+    assert "\n" not in text
+    assert message in text, text
+    if "does not exist" not in message:  # a prim that does not exist has no place to be near
+        assert "nearest reachable spot: " in text
+        near = [float(v) for v in text.rsplit("nearest reachable spot: ", 1)[1].split(",")]
+        assert near[1] < 1.0  # a spot on the floor or a seat, never the pillar's top
+    assert list(out.iterdir()) == []
+
+
+def test_goals_are_authored_validated_and_regenerated_after_a_move(workdir, tmp_path):
+    room = furnished_stage(tmp_path / "room.usda")
+    cfg = GenerateConfig(samples=1, seconds=3.0, seed=2, checkpoint=str(workdir / "ckpt"), use_cache=False)
+    direction = Direction.from_data([{"goal_prim": "/World/Stools[1]", "behavior": "jump_up"}, {"wait": 1},
+                                     {"goal": [-1.0, 0, -0.5], "behavior": "sit"}])
+    first = generate(room, workdir / "cat.usda", tmp_path / "shot.usda", cfg, start="0,0,0,0", direction=direction)
+    assert validate_layer(first.shot) == []
+    goals = read_shot_goals(first.shot)
+    assert [g.order for g in goals] == [0, 1, 2]
+    assert [g.behavior for g in goals] == ["jump_up", "", "sit"]
+    assert goals[0].source_prim == "/World/Stools[1]" and goals[1].in_place and goals[1].wait == 1.0
+    assert np.allclose(goals[2].position, first.plan.goals[2].position, atol=XZ_TOL)
+    target0 = first.plan.planner.log[0][0][1]
+    # a TD moves the first goal onto another stool and regenerates from the shot's goals
+    stage = Usd.Stage.Open(str(first.shot))
+    moved = (STOOLS[0][0], 0.5, STOOLS[0][1])
+    UsdGeom.Xformable(stage.GetPrimAtPath("/Shot/Goals/Goal_00")).GetOrderedXformOps()[0].Set(Gf.Vec3d(*moved))
+    stage.GetRootLayer().Save()
+    del stage  # release the layer: USD would hand the in-memory copy to the next open
+    again = direction_from_shot_goals(read_shot_goals(first.shot), str(first.shot))
+    second = generate(room, workdir / "cat.usda", tmp_path / "shot.usda", cfg, start="0,0,0,0", direction=again, force=True)
+    assert validate_layer(second.shot) == []
+    g0 = second.plan.goals[0].position
+    assert np.hypot(g0[0] - moved[0], g0[2] - moved[2]) <= XZ_TOL and abs(g0[1] - 0.5) < HEIGHT_TOL
+    regoal = read_shot_goals(second.shot)[0]
+    assert np.allclose(regoal.position, moved, atol=1e-9) and regoal.source_prim == ""  # authored as placed
+    # the first clip is now steered toward the moved goal, not the old one
+    target1 = second.plan.planner.log[0][0][1]
+    # both waypoints lie one clip (0.75 m/s x 16/30 s = 0.4 m) along routes 45 degrees apart: 0.31 m
+    # apart, far more than the two cells (0.1 m) of snapping either could move by
+    assert np.linalg.norm(target1 - target0) > 0.1
+    assert np.linalg.norm(target1[[0, 2]] - g0[[0, 2]]) < np.linalg.norm(target0[[0, 2]] - g0[[0, 2]])
+
+
+def test_cli_goal_flags_and_bad_goal_exit(workdir, tmp_path):
+    room = furnished_stage(tmp_path / "room.usda")
+    base = [sys.executable, "-m", "pets_usd.cli", "generate", "--scene", room, "--pet", workdir / "cat.usda",
+            "--start", "0,0,0,0", "--samples", "1", "--seconds", "1", "--checkpoint", workdir / "ckpt", "--quiet", "--no-cache"]
+    ok = subprocess.run([*map(str, base), "-o", str(tmp_path / "a.usda"), "--goal-prim", "/World/Sofa",
+                         "--goal=-1,0,-0.5", "--behavior", "lie"], capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    goals = read_shot_goals(tmp_path / "a.usda")
+    assert [g.source_prim for g in goals] == ["/World/Sofa", ""] and goals[1].behavior == "lie"
+    bad = subprocess.run([*map(str, base), "-o", str(tmp_path / "b.usda"), "--goal", "9,0,9"],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode != 0
+    lines = bad.stderr.strip().splitlines()
+    assert len(lines) == 1 and "goal 9,0,9: off the stage" in lines[0] and "Traceback" not in bad.stderr
+    assert not (tmp_path / "b.usda").exists()
