@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pets_usd.generate.scene_query import SceneQuery
+from pets_usd.core.kinematics.legs import leg_chains, paw_sole_heights, solve_legs
 from pets_usd.core.kinematics.skinning import joint_world_positions
+from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.core.species.quad import Skeleton
 
 STANCE_SPEED_MPS = 0.15  # a paw moving slower than this horizontally (m/s) is planted
@@ -26,6 +27,15 @@ def horizontal_speeds(points: np.ndarray, fps: float) -> np.ndarray:
         speed[1:] = np.linalg.norm(np.diff(points[..., [0, 2]], axis=0), axis=-1) * fps
         speed[0] = speed[1]
     return speed
+
+
+def _support_under(query: SceneQuery, joints: np.ndarray, legs, search: float) -> np.ndarray:
+    """Support height [T, 4] under each paw: the highest surface below ``search`` above the paw, and
+    below the leg's shoulder or hip (a table top over a paw under the table does not carry it)."""
+    paws = joints[:, [leg.paw for leg in legs]]
+    uppers = joints[:, [leg.upper for leg in legs], 1]
+    below = np.minimum(paws[..., 1] + search, uppers)
+    return query.support_height(paws.reshape(-1, 3)[:, [0, 2]], below.reshape(-1)).reshape(paws.shape[:2])
 
 
 def _smooth(x: np.ndarray, sigma: float) -> np.ndarray:
@@ -49,15 +59,15 @@ def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton:
         skeleton: the pet's skeleton (paw joints and their rest heights above the sole).
         query: the scene's support-surface queries.
         sigma: temporal smoothing of the correction, in frames.
-        search: how far above a paw (metres) a support surface is still looked for.
+        search: how far above a paw (metres) a support surface is still looked for (never above
+            the leg's shoulder or hip).
     """
-    paws_idx = list(skeleton.paw_joints)
+    legs = leg_chains(skeleton)
     joints = joint_world_positions(skeleton, so3, root)  # [T, J, 3]
-    paws = joints[:, paws_idx]  # [T, P, 3]
+    paws = joints[:, [leg.paw for leg in legs]]  # [T, P, 3]
     t, p = paws.shape[:2]
-    sole = paws[..., 1] - skeleton.rest_positions[paws_idx, 1]
-    flat = paws.reshape(-1, 3)
-    support = query.support_height(flat[:, [0, 2]], flat[:, 1] + search).reshape(t, p)
+    sole = paws[..., 1] - paw_sole_heights(skeleton, legs)
+    support = _support_under(query, joints, legs, search)
     speed = horizontal_speeds(paws, fps)
     gap = support - sole  # > 0: the sole is below the surface
     planted = (speed < STANCE_SPEED_MPS) & np.isfinite(gap)
@@ -87,17 +97,14 @@ def plant_paws(root: np.ndarray, so3: np.ndarray, fps: float, skeleton: Skeleton
     where it already is, moved vertically onto the surface by a weight that rises to 1 over
     ``blend_frames`` frames around the planted phases, so swing phases keep their height.
     """
-    from pets_usd.core.kinematics.legs import leg_chains, solve_legs
-
     legs = leg_chains(skeleton)
     joints = joint_world_positions(skeleton, so3, root)
     paw_idx = [leg.paw for leg in legs]
     paws = joints[:, paw_idx]  # [T, 4, 3]
     t = len(paws)
     ground = joints[:, [leg.end for leg in legs]].copy()  # under each end joint, at sole level
-    ground[..., 1] = paws[..., 1] - skeleton.rest_positions[paw_idx, 1]
-    flat = paws.reshape(-1, 3)
-    support = query.support_height(flat[:, [0, 2]], flat[:, 1] + search).reshape(t, len(legs))
+    ground[..., 1] = paws[..., 1] - paw_sole_heights(skeleton, legs)
+    support = _support_under(query, joints, legs, search)
     speed = horizontal_speeds(paws, fps)
     planted = ((speed < STANCE_SPEED_MPS) & np.isfinite(support)).astype(np.float64)
     k = np.ones(2 * blend_frames + 1) / (2 * blend_frames + 1)
