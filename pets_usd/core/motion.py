@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-BEHAVIOURS: tuple[str, ...] = ("idle", "walk", "trot", "turn", "sit", "lie", "groom", "jump_up", "jump_down")
+BEHAVIOURS: tuple[str, ...] = ("idle", "walk", "trot", "turn", "sit", "lie", "groom", "jump_up", "jump_down",
+                               "gallop", "stalk")  # new labels are appended, so earlier ids keep their meaning
 JUMP_BEHAVIOURS: tuple[str, ...] = ("jump_up", "jump_down")
 
 

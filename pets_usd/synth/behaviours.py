@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pets_usd.core.geometry.rotations import axis_angle_to_matrix, yaw_matrix
-from pets_usd.synth.gait import TURN, WALK, Gait, ground_to_world, step_feet  # WALK: doctest
+from pets_usd.synth.gait import TURN, WALK, Gait, ground_to_world, smootherstep, step_feet  # WALK: doctest
 from pets_usd.core.kinematics.legs import STAND_CROUCH, leg_chains, solve_legs
 
 G = 9.81
@@ -28,8 +28,23 @@ SIT_TAIL_LIFT = 0.2  # radians the tail is raised above the body line when sitti
 
 
 def _smooth(s):
-    s = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)
-    return s * s * (3 - 2 * s)
+    """Ease 0 -> 1 on [0, 1] with zero slope and curvature at the ends (C2 joins between behaviours)."""
+    return smootherstep(s)
+
+
+def quintic(p0, v0, a0, p1, v1, a1, duration: float, t: np.ndarray) -> np.ndarray:
+    """The quintic polynomial with position, velocity and acceleration ``(p0, v0, a0)`` at t = 0 and
+    ``(p1, v1, a1)`` at ``duration``, evaluated at ``t`` (the C2 blend of two motions)."""
+    T = float(duration)
+    t = np.asarray(t, dtype=np.float64)
+    c0, c1, c2 = p0, v0, a0 / 2
+    d = p1 - (c0 + c1 * T + c2 * T**2)
+    dv = v1 - (c1 + 2 * c2 * T)
+    da = a1 - 2 * c2
+    c3 = (10 * d - 4 * dv * T + 0.5 * da * T**2) / T**3
+    c4 = (-15 * d + 7 * dv * T - da * T**2) / T**4
+    c5 = (6 * d - 3 * dv * T + 0.5 * da * T**2) / T**5
+    return c0 + t * (c1 + t * (c2 + t * (c3 + t * (c4 + t * c5))))
 
 
 def _rot_x(angle):
@@ -263,6 +278,8 @@ class ClipBuilder:
         ramps = np.minimum(np.sqrt(accel * grid), np.sqrt(accel * (length - grid))) + 0.02
         v = np.minimum.reduce([np.full_like(grid, speed), ramps, np.sqrt(accel / np.maximum(kappa, 1e-6))])
         k = max(1, int(0.15 / ds))
+        # the window's minimum first, so the smoothed speed never exceeds a limit (sharp bends)
+        v = np.lib.stride_tricks.sliding_window_view(np.pad(v, k, mode="edge"), 2 * k + 1).min(-1)
         v = np.convolve(np.pad(v, k, mode="edge"), np.ones(2 * k + 1) / (2 * k + 1), mode="valid")
         v = np.maximum(np.minimum(v, ramps), 0.02)
         tt = np.r_[0.0, np.cumsum(np.diff(grid) / (0.5 * (v[1:] + v[:-1])))]
@@ -461,9 +478,11 @@ def jump_apex(h0: float, h1: float, dist: float) -> float:
 def jump_arc(h0: float, h1: float, dist: float, fps: float) -> dict:
     """Root path of a jump, sampled at ``fps`` from the end of the crouch to the end of the absorb.
 
-    The push accelerates the body uniformly from the crouch to the launch speed, the flight
-    is ballistic (g = 9.81) up to :func:`jump_apex`, the absorb decelerates uniformly back
-    into the crouch on the landing surface. The root travels exactly ``dist`` horizontally.
+    The push takes the body from rest in the crouch to the launch speed, the flight is
+    ballistic (g = 9.81) up to :func:`jump_apex`, the absorb brings it back to rest in the
+    crouch on the landing surface. Push and absorb are quintics matching position, velocity
+    and acceleration at both ends, so the whole arc is C2 (no jump in acceleration at
+    launch or touch-down). The root travels exactly ``dist`` horizontally.
 
     Returns:
         dict: ``t`` [K] seconds, ``s`` [K] horizontal distance travelled, ``y`` [K] root height,
@@ -480,13 +499,11 @@ def jump_arc(h0: float, h1: float, dist: float, fps: float) -> dict:
     t_abs = 2 * (crouch + extend) / abs(vy1)
     vh = dist / (t_fl + t_push / 2 + t_abs / 2)
     t = np.arange(0, t_push + t_fl + t_abs, 1.0 / fps)
-    a_push_y, a_push_h = vy0 / t_push, vh / t_push
-    a_abs_y, a_abs_h = -vy1 / t_abs, vh / t_abs
     y, s = np.empty_like(t), np.empty_like(t)
     p = t < t_push
-    y[p] = h0 - crouch + 0.5 * a_push_y * t[p] ** 2
-    s[p] = 0.5 * a_push_h * t[p] ** 2
-    s_launch = 0.5 * a_push_h * t_push**2
+    s_launch = 0.5 * vh * t_push
+    y[p] = quintic(h0 - crouch, 0.0, 0.0, y_launch, vy0, -G, t_push, t[p])
+    s[p] = quintic(0.0, 0.0, 0.0, s_launch, vh, 0.0, t_push, t[p])
     f = (t >= t_push) & (t < t_push + t_fl)
     tf = t[f] - t_push
     y[f] = y_launch + vy0 * tf - 0.5 * G * tf**2
@@ -494,8 +511,8 @@ def jump_arc(h0: float, h1: float, dist: float, fps: float) -> dict:
     s_touch = s_launch + vh * t_fl
     a = t >= t_push + t_fl
     ta = t[a] - t_push - t_fl
-    y[a] = y_touch + vy1 * ta + 0.5 * a_abs_y * ta**2
-    s[a] = s_touch + vh * ta - 0.5 * a_abs_h * ta**2
+    y[a] = quintic(y_touch, vy1, -G, h1 - crouch, 0.0, 0.0, t_abs, ta)
+    s[a] = quintic(s_touch, vh, 0.0, dist, 0.0, 0.0, t_abs, ta)
     t = np.r_[t, t_push + t_fl + t_abs]
     y = np.r_[y, h1 - crouch]
     s = np.r_[s, dist]

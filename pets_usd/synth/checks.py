@@ -79,15 +79,19 @@ def stance_error(verts: np.ndarray, probe: SkinProbe, contact: np.ndarray, suppo
 
 
 def penetration_depth(verts: np.ndarray, boxes) -> np.ndarray:
-    """Per frame [T]: the deepest any vertex reaches inside any box (metres, 0 if none)."""
+    """Per frame [T]: the deepest any vertex reaches inside any (possibly turned) box (metres, 0 if none)."""
     depth = np.zeros(verts.shape[0])
     fmin, fmax = verts.min(1), verts.max(1)  # [T, 3] per-frame bounds, to skip far boxes
     for _, b in boxes:
         lo, hi = np.asarray(b.lo), np.asarray(b.hi)
-        frames = np.flatnonzero(((fmax > lo) & (fmin < hi)).all(-1))
+        ab = b.aabb() if getattr(b, "yaw", 0.0) != 0.0 or tuple(getattr(b, "pivot", (0.0, 0.0))) != (0.0, 0.0) else b
+        frames = np.flatnonzero(((fmax > np.asarray(ab.lo)) & (fmin < np.asarray(ab.hi))).all(-1))
         if len(frames) == 0:
             continue
         v = verts[frames]  # [t, M, 3]
+        if ab is not b:  # a turned box: the vertices in its own frame
+            v = v.copy()
+            v[..., [0, 2]] = b.to_local(v[..., [0, 2]])
         m = ((v > lo) & (v < hi)).all(-1)  # [t, M] strictly inside
         if not m.any():
             continue

@@ -87,7 +87,7 @@ def make_clip(room, template, rng: np.random.Generator, config: ClipConfig = Cli
         >>> 180 <= clip.motion.num_frames <= 300
         True
     """
-    planner = planner or RoomPlanner(room)
+    planner = planner or RoomPlanner(room, scale=template.skeleton.body_scale)
     rig = rig or CatRig(template.skeleton, template)
     probe = make_probe(template, rig.legs, config.probe_stride, config.paw_stride)
     n_target = int(round(rng.uniform(*config.seconds) * config.fps))

@@ -33,6 +33,8 @@ class CorpusConfig:
         seed: master seed.
         room: room drawing options.
         clip: clip options.
+        body_length: range of the cat's body length (metres), drawn once per room; every room
+            has its own asset ``cats/cat_XXXX.usda`` that its shots reference.
     """
 
     scenes: int = 40
@@ -40,6 +42,7 @@ class CorpusConfig:
     seed: int = 0
     room: RoomConfig = field(default_factory=RoomConfig)
     clip: ClipConfig = field(default_factory=ClipConfig)
+    body_length: tuple[float, float] = (0.35, 0.55)
 
     def __post_init__(self) -> None:
         from pets_usd.core.config import check_at_least
@@ -56,6 +59,23 @@ def clip_name(i: int, j: int) -> str:
     return f"room_{i:04d}_clip_{j:02d}"
 
 
+def cat_name(i: int) -> str:
+    return f"cat_{i:04d}"
+
+
+def scaled_cat(template, body_length: float):
+    """The template cat scaled uniformly to ``body_length`` metres (skeleton, mesh; the same skinning weights).
+
+    Gaussian-bone weights scale with the skeleton (:func:`pets_usd.core.species.bones.gaussian_bones`
+    uses ``body_scale``), so uniform scaling keeps them; this avoids rebuilding the SDF mesh per size.
+    """
+    from pets_usd.core.species.template import CatTemplate
+
+    f = float(body_length) / template.skeleton.body_length
+    return CatTemplate(template.skeleton.scaled(f), template.points * f, template.faces, template.normals,
+                       template.uvs, template.joint_indices, template.joint_weights)
+
+
 def _build_scene(job) -> dict:
     """Worker: write one room and its clips; returns a small summary for the manifest."""
     from pets_usd.core.species.template import default_cat
@@ -67,13 +87,18 @@ def _build_scene(job) -> dict:
     from pets_usd.usd.stage import CANONICAL
 
     out, i, config, force = job
+    from pets_usd.usd.asset import write_cat_asset
+
     out = Path(out)
-    template = default_cat()
     rng = np.random.default_rng([config.seed, i])
     room = generate_room(rng, config.room)
+    body_length = float(rng.uniform(*config.body_length))
+    template = scaled_cat(default_cat(), body_length)
     scene = out / "scenes" / f"{scene_name(i)}.usda"
     write_scene(room, scene, force=force, comment=f"pets-usd procedural room {i} (seed {config.seed})")
-    planner = RoomPlanner(room)
+    asset = out / "cats" / f"{cat_name(i)}.usda"
+    write_cat_asset(template, asset, force=force)
+    planner = RoomPlanner(room, scale=template.skeleton.body_scale)
     rig = CatRig(template.skeleton, template)
     clips = []
     for j in range(config.clips_per_scene):
@@ -85,12 +110,14 @@ def _build_scene(job) -> dict:
                           start_pose=clip.motion.root[0])
         write_animation(clip.motion, anim, template.skeleton, CANONICAL, provenance=prov, force=force)
         shot = out / "shots" / f"{name}.usda"
-        write_shot(shot, scene, out / ASSET, {name: anim}, CANONICAL, clip.motion.fps, 0,
+        write_shot(shot, scene, asset, {name: anim}, CANONICAL, clip.motion.fps, 0,
                    clip.motion.num_frames - 1, force=force)
         labels, counts = np.unique(clip.motion.labels, return_counts=True)
         clips.append({"shot": f"shots/{shot.name}", "frames": clip.motion.num_frames,
                       "labels": {str(k): int(v) for k, v in zip(labels, counts)}})
-    return {"scene": f"scenes/{scene.name}", "furniture": [f.kind for f in room.furniture], "clips": clips}
+    return {"scene": f"scenes/{scene.name}", "asset": f"cats/{asset.name}", "body_length": round(body_length, 6),
+            "l_shaped": room.notch is not None,
+            "furniture": [f.source or f.kind for f in room.furniture], "clips": clips}
 
 
 def build_corpus(out_dir: str | os.PathLike, config: CorpusConfig = CorpusConfig(), workers: int = 1,
@@ -152,12 +179,13 @@ def _remove_stale(out: Path, config: CorpusConfig) -> None:
     import re
 
     keep = {f"scenes/{scene_name(i)}.usda" for i in range(config.scenes)}
+    keep |= {f"cats/{cat_name(i)}.usda" for i in range(config.scenes)}
     for i in range(config.scenes):
         for j in range(config.clips_per_scene):
             keep |= {f"anims/{clip_name(i, j)}.usda", f"shots/{clip_name(i, j)}.usda"}
-    pattern = re.compile(r"^(scenes/room_\d{4}|(anims|shots)/room_\d{4}_clip_\d{2})\.usda$")
-    for sub in ("scenes", "anims", "shots"):
-        for p in (out / sub).glob("room_*.usda"):
+    pattern = re.compile(r"^(scenes/room_\d{4}|cats/cat_\d{4}|(anims|shots)/room_\d{4}_clip_\d{2})\.usda$")
+    for sub in ("scenes", "cats", "anims", "shots"):
+        for p in (out / sub).glob("*_*.usda"):
             rel = f"{sub}/{p.name}"
             if pattern.match(rel) and rel not in keep:
                 p.unlink()

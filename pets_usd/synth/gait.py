@@ -8,12 +8,17 @@ next stance; during stance the paw stays fixed on the surface. Every leg takes t
 number of steps and the segment starts and ends with all four paws planted.
 
 Offsets are those of cats (Hildebrand): the walk is a lateral-sequence walk
-(LH 0, LF 0.25, RH 0.5, RF 0.75, duty 0.62); the trot pairs diagonals (duty 0.45).
+(LH 0, LF 0.25, RH 0.5, RF 0.75, duty 0.62); the trot pairs diagonals (duty 0.45); the
+gallop is a rotary gallop (hind pair then fore pair, duty 0.3); the stalk is a slow,
+crouched lateral walk with a long stance (duty 0.75) and low paw lift.
+
+Swings are C2: the paw's ground travel follows the quintic smootherstep and its lift
+``64 s^3 (1 - s)^3`` (zero velocity and acceleration at lift-off and touch-down).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -38,17 +43,30 @@ class Gait:
     crouch: float
     excursion: float
 
+    def scaled(self, factor: float) -> "Gait":
+        """The same gait for a cat ``factor`` times the template's size (lengths scale, phases do not)."""
+        return replace(self, lift=self.lift * factor, crouch=self.crouch * factor, excursion=self.excursion * factor)
+
 
 WALK = Gait("walk", (0.25, 0.75, 0.0, 0.5), 0.62, 0.035, 0.05, 0.085)
 TROT = Gait("trot", (0.0, 0.5, 0.5, 0.0), 0.45, 0.05, 0.06, 0.095)
 TURN = Gait("turn", (0.25, 0.75, 0.0, 0.5), 0.6, 0.03, 0.045, 0.065)
+GALLOP = Gait("gallop", (0.55, 0.65, 0.0, 0.1), 0.3, 0.06, 0.06, 0.1)
+STALK = Gait("stalk", (0.25, 0.75, 0.0, 0.5), 0.75, 0.022, 0.085, 0.07)
 
 TURN_RADIUS = 0.2  # metres of paw travel per radian of yaw, to pace steps while turning
 
 
-def _smoothstep(s: np.ndarray) -> np.ndarray:
-    s = np.clip(s, 0.0, 1.0)
-    return s * s * (3 - 2 * s)
+def smootherstep(s: np.ndarray) -> np.ndarray:
+    """The quintic 6s^5 - 15s^4 + 10s^3 on [0, 1] (clipped): 0 to 1 with zero slope and curvature at both ends."""
+    s = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)
+    return s * s * s * (s * (6 * s - 15) + 10)
+
+
+def swing_lift(s: np.ndarray) -> np.ndarray:
+    """Paw lift profile on [0, 1]: ``64 s^3 (1 - s)^3``, 1 at mid-swing, zero value, slope and curvature at the ends."""
+    s = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)
+    return 64.0 * (s * (1 - s)) ** 3
 
 
 def ground_to_world(xz: np.ndarray, yaw: np.ndarray, local: np.ndarray) -> np.ndarray:
@@ -110,9 +128,9 @@ def step_feet(
             target = homes[i_mid, leg]
             if i_td > i_lo:
                 s = (phase[i_lo:i_td] - lo) / swing
-                e = _smoothstep(s)[:, None]
+                e = smootherstep(s)[:, None]
                 feet[i_lo:i_td, leg, 0::2] = cur + (target - cur) * e
-                feet[i_lo:i_td, leg, 1] = height + gait.lift * np.sin(np.pi * np.clip(s, 0, 1))
+                feet[i_lo:i_td, leg, 1] = height + gait.lift * swing_lift(s)
                 contact[i_lo:i_td, leg] = False
             feet[i_td:, leg, 0], feet[i_td:, leg, 2] = target[0], target[1]
             feet[i_td:, leg, 1] = height

@@ -15,39 +15,57 @@ from dataclasses import dataclass
 import numpy as np
 
 from pets_usd.synth.behaviours import JUMP_TWIST, WALK_TWIST
-from pets_usd.synth.gait import TROT, WALK
+from pets_usd.synth.gait import GALLOP, STALK, TROT, WALK
 from pets_usd.synth.surfaces import STAND_PAW_RECT, TURN_BODY_RECT, SurfaceMap, surface_map
 
 JUMP_UP_RANGE = (0.2, 1.0)  # height gain (metres) a cat jumps up in one go here
 JUMP_DOWN_RANGE = (0.2, 1.25)
 JUMP_REACH = (0.35, 1.1)  # horizontal take-off to landing distance (metres)
+GAIT_ACCEL = {"trot": 3.0, "gallop": 6.0}  # m/s^2 a cat speeds up and corners with (walks and stalks: 2)
 
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """Weights of behaviours (relative) and their durations (seconds)."""
+    """Weights of behaviours (relative), their speeds (m/s), walk lengths (m) and durations (seconds).
 
-    w_walk: float = 3.0
-    w_trot: float = 1.0
+    Locomotion dominates (a cat in a room mostly goes somewhere): walks of 1 m or more, trots
+    and gallops of 1.5 / 2 m or more on the floor, slow crouched stalks, walks along an edge
+    of a piece of furniture; a jump is preceded by a hesitation (a still crouch, looking) with
+    probability ``hesitate``.
+    """
+
+    w_walk: float = 5.0
+    w_trot: float = 2.5
+    w_gallop: float = 1.2
+    w_stalk: float = 1.0
+    w_edge: float = 2.0
     w_jump_up: float = 6.0
     w_jump_down: float = 4.0
-    w_turn: float = 0.4
-    w_idle: float = 0.8
-    w_sit: float = 1.0
-    w_lie: float = 0.6
-    w_groom: float = 0.6
+    w_turn: float = 0.3
+    w_idle: float = 0.4
+    w_sit: float = 0.5
+    w_lie: float = 0.25
+    w_groom: float = 0.3
     walk_speed: tuple[float, float] = (0.5, 0.9)
     trot_speed: tuple[float, float] = (1.1, 1.8)
-    hold: tuple[float, float] = (0.8, 2.5)
+    gallop_speed: tuple[float, float] = (2.2, 3.0)
+    stalk_speed: tuple[float, float] = (0.15, 0.3)
+    min_walk: float = 1.0
+    min_trot: float = 1.5
+    min_gallop: float = 2.0
+    hesitate: float = 0.4
+    hesitation: tuple[float, float] = (0.4, 1.0)
+    hold: tuple[float, float] = (0.6, 1.8)
 
 
 class RoomPlanner:
     """Per-room cache of surface maps and grids, and the path / jump searches."""
 
-    def __init__(self, room, cell: float = 0.05):
+    def __init__(self, room, cell: float = 0.05, scale: float = 1.0):
         self.room = room
         self.cell = cell
-        self.maps: dict[str, SurfaceMap] = {s.name: surface_map(room, s) for s in room.surfaces}
+        self.scale = float(scale)
+        self.maps: dict[str, SurfaceMap] = {s.name: surface_map(room, s, scale=self.scale) for s in room.surfaces}
         self._grids: dict[str, tuple] = {}
 
     def grid(self, name: str):
@@ -61,7 +79,7 @@ class RoomPlanner:
         m = self.maps[name]
         s = m.surface
         for _ in range(tries):
-            xz = np.array([rng.uniform(s.lo[0], s.hi[0]), rng.uniform(s.lo[1], s.hi[1])])
+            xz = s.to_world(np.array([rng.uniform(s.lo[0], s.hi[0]), rng.uniform(s.lo[1], s.hi[1])]))
             yaw = rng.uniform(-np.pi, np.pi)
             if m.pose_ok(xz[None], np.array([yaw]), paw_rect=STAND_PAW_RECT)[0]:
                 return xz, float(yaw)
@@ -73,7 +91,8 @@ class RoomPlanner:
         free, xs, zs = self.grid(name)
         if not free.any():
             return None
-        si, gi = self._cell(start, xs, zs), self._cell(goal, xs, zs)
+        surf = self.maps[name].surface
+        si, gi = self._cell(surf.to_local(start), xs, zs), self._cell(surf.to_local(goal), xs, zs)
         if si is None or gi is None or not free[gi]:
             return None
         free = free.copy()
@@ -82,9 +101,10 @@ class RoomPlanner:
         if cells is None:
             return None
         pts = np.array([[xs[i], zs[j]] for i, j in cells])
+        pts[0], pts[-1] = surf.to_local(start), surf.to_local(goal)
+        pts = _shortcut(pts, free, xs, zs, self.cell)  # in the surface's own frame, where the grid lies
+        pts = _smooth_path(surf.to_world(pts))
         pts[0], pts[-1] = start, goal
-        pts = _shortcut(pts, free, xs, zs, self.cell)
-        pts = _smooth_path(pts)
         # every pose along the path must fit (paws on, body clear), heading along the path
         dense = _resample(pts, 0.03)
         dd = np.gradient(dense, axis=0)
@@ -96,6 +116,27 @@ class RoomPlanner:
                 and m.pose_ok(dense[ends], heading[ends], paw_rect=STAND_PAW_RECT).all()):
             return None
         return pts
+
+    def edge_path(self, rng, name: str, start: np.ndarray, inset: float = 0.12) -> np.ndarray | None:
+        """A walk along an edge of surface ``name``: to the far end of a line ``inset`` (x scale) inside its
+        longer side nearest the cat, or None when that does not fit."""
+        s = self.maps[name].surface
+        loc = s.to_local(start)
+        (x0, z0), (x1, z1) = s.lo, s.hi
+        d = inset * self.scale + 0.085 * self.scale
+        if x1 - x0 >= z1 - z0:  # long axis x: run along z = z0 + d or z1 - d
+            z = z0 + d if abs(loc[1] - z0) < abs(loc[1] - z1) else z1 - d
+            far = x1 - 0.3 if loc[0] < (x0 + x1) / 2 else x0 + 0.3
+            line = [loc, np.array([loc[0], z]), np.array([far, z])]
+        else:
+            x = x0 + d if abs(loc[0] - x0) < abs(loc[0] - x1) else x1 - d
+            far = z1 - 0.3 if loc[1] < (z0 + z1) / 2 else z0 + 0.3
+            line = [loc, np.array([x, loc[1]]), np.array([x, far])]
+        if np.linalg.norm(line[2] - line[1]) < 0.5:
+            return None
+        goal = s.to_world(line[2])
+        path = self.path(name, start, goal)
+        return path
 
     def _cell(self, xz, xs, zs):
         i = int(round((xz[0] - xs[0]) / self.cell))
@@ -112,16 +153,17 @@ class RoomPlanner:
         off without turning on the spot.
         """
         free, xs, zs = self.grid(name)
+        surf = self.maps[name].surface
         cells = np.argwhere(free)
         if ahead_of is not None and len(cells):
-            d = np.stack([xs[cells[:, 0]] - start[0], zs[cells[:, 1]] - start[1]], -1)
+            d = surf.to_world(np.stack([xs[cells[:, 0]], zs[cells[:, 1]]], -1)) - start
             off = (np.arctan2(d[:, 0], d[:, 1]) - ahead_of + np.pi) % (2 * np.pi) - np.pi
             cells = cells[np.abs(off) < 0.7]
         if len(cells) == 0:
             return None
         for _ in range(tries):
             i, j = cells[rng.integers(len(cells))]
-            goal = np.array([xs[i], zs[j]])
+            goal = surf.to_world(np.array([xs[i], zs[j]]))
             if np.linalg.norm(goal - start) < min_dist:
                 continue
             p = self.path(name, start, goal)
@@ -191,6 +233,7 @@ class RoomPlanner:
                 else:
                     z = z0 + depth if side == 2 else z1 - depth
                     p = np.array([x0 + along * (x1 - x0), z])
+                p, normal = edge_rect.to_world(p), edge_rect.direction(normal)  # the edge rectangle may be turned
                 ang = np.arctan2(normal[0], normal[1]) + rng.uniform(-0.3, 0.3)
                 direction = np.array([np.sin(ang), np.cos(ang)])
                 # the spot off the edge is 0.3 to 0.7 m from it, so the body clears the furniture there
@@ -228,7 +271,8 @@ class RoomPlanner:
             if head is not None:
                 straight = pre[None] + np.linspace(0, length, 16)[1:, None] * d[None]
                 if m.pose_ok(straight[:-3], np.full(len(straight) - 3, yaw)).all():
-                    return np.vstack([head, straight])
+                    # smoothed across the join, so the walk does not corner sharply where the run-up starts
+                    return _smooth_path(np.vstack([head, straight[1:]]), sigma=0.05)
         return self.path(name, start, take)
 
     def arc_clear(self, take, land, h0: float, h1: float, radius: float = 0.22, fps: float = 30.0) -> bool:
@@ -245,11 +289,13 @@ class RoomPlanner:
         t, s, y = arc["t"], arc["s"], arc["y"]
         low = np.where(t < arc["t_push"], h0, np.where(t < arc["t_push"] + arc["t_flight"], y, h1))
         xz = take[None] + s[:, None] * (d / max(dist, 1e-9))[None]
+        radius, column = radius * self.scale, 0.35 * self.scale
         for _, b in self.room.boxes():
-            dx = np.maximum(np.maximum(b.lo[0] - xz[:, 0], xz[:, 0] - b.hi[0]), 0)
-            dz = np.maximum(np.maximum(b.lo[2] - xz[:, 1], xz[:, 1] - b.hi[2]), 0)
+            q = b.to_local(xz)
+            dx = np.maximum(np.maximum(b.lo[0] - q[:, 0], q[:, 0] - b.hi[0]), 0)
+            dz = np.maximum(np.maximum(b.lo[2] - q[:, 1], q[:, 1] - b.hi[2]), 0)
             near = np.hypot(dx, dz) < radius
-            hit = near & (b.hi[1] > low + 0.015) & (b.lo[1] < low + 0.35)
+            hit = near & (b.hi[1] > low + 0.015) & (b.lo[1] < low + column)
             if hit.any():
                 return False
         return True
@@ -361,6 +407,9 @@ def choose_and_build(builder, planner: RoomPlanner, rng, config: PlannerConfig, 
     options = {
         "walk": config.w_walk,
         "trot": config.w_trot if st.surface.name == "floor" else 0.0,
+        "gallop": config.w_gallop if st.surface.name == "floor" else 0.0,
+        "stalk": config.w_stalk,
+        "edge": config.w_edge if st.surface.name != "floor" else 0.0,
         "jump_up": config.w_jump_up,
         "jump_down": config.w_jump_down * (2.0 if name != "floor" else 0.0),
         "turn": config.w_turn,
@@ -371,7 +420,7 @@ def choose_and_build(builder, planner: RoomPlanner, rng, config: PlannerConfig, 
     }
     last = builder.segments[-1].labels[-1] if builder.segments else None
     if last in ("idle", "sit", "lie", "groom"):  # after resting, a cat usually moves on
-        for k in ("walk", "trot", "jump_up", "jump_down"):
+        for k in ("walk", "trot", "gallop", "stalk", "edge", "jump_up", "jump_down"):
             options[k] *= 3.0
         for k in ("idle", "sit", "lie", "groom"):
             options[k] *= 0.3
@@ -394,18 +443,38 @@ def choose_and_build(builder, planner: RoomPlanner, rng, config: PlannerConfig, 
 def _build(pick, b, planner: RoomPlanner, rng, config: PlannerConfig) -> bool:
     st = b.state
     name = st.surface.name
-    if pick in ("walk", "trot"):
-        gait, speeds = (WALK, config.walk_speed) if pick == "walk" else (TROT, config.trot_speed)
+    scale = planner.scale
+    if pick in ("walk", "trot", "gallop", "stalk"):
+        gait, speeds, min_dist = {
+            "walk": (WALK, config.walk_speed, config.min_walk),
+            "trot": (TROT, config.trot_speed, config.min_trot),
+            "gallop": (GALLOP, config.gallop_speed, config.min_gallop),
+            "stalk": (STALK, config.stalk_speed, 0.5 * config.min_walk),
+        }[pick]
+        surf = planner.maps[name].surface
+        if name != "floor":  # furniture is small: walk what there is
+            min_dist = min(min_dist, 0.5 * max(surf.size))
         for attempt in range(4):
             ahead = st.yaw if attempt < 2 else None  # mostly set off forwards
-            path = planner.random_goal(rng, name, st.xz, 0.6 if pick == "walk" else 1.2, ahead_of=ahead)
+            path = planner.random_goal(rng, name, st.xz, min_dist * scale ** 0.5, ahead_of=ahead)
             if path is None:
                 continue
             turn = planner.turn_to(name, st.xz, st.yaw, _heading(path))
             if turn is not None:
-                b.walk_path(path, gait, rng.uniform(*speeds), turn_dir=turn)
+                # speeds follow dynamic similarity: v ~ sqrt(g h), so sqrt(scale) times the template's
+                b.walk_path(path, gait.scaled(scale), rng.uniform(*speeds) * scale ** 0.5, turn_dir=turn,
+                            accel=GAIT_ACCEL.get(pick, 2.0))
                 return True
         return False
+    if pick == "edge":
+        path = planner.edge_path(rng, name, st.xz)
+        if path is None:
+            return False
+        turn = planner.turn_to(name, st.xz, st.yaw, _heading(path))
+        if turn is None:
+            return False
+        b.walk_path(path, WALK.scaled(scale), rng.uniform(*config.walk_speed) * scale ** 0.5, turn_dir=turn)
+        return True
     if pick in ("jump_up", "jump_down"):
         opts = planner.jump_options(rng, name, st.xz, up=(pick == "jump_up"), yaw0=st.yaw)
         for k in rng.permutation(len(opts)):
@@ -415,6 +484,8 @@ def _build(pick, b, planner: RoomPlanner, rng, config: PlannerConfig) -> bool:
                 turn = planner.turn_to(name, st.xz, st.yaw, float(np.arctan2(d[0], d[1])), JUMP_TWIST)
                 if turn is None:
                     continue
+                if rng.random() < config.hesitate:
+                    b.idle(rng.uniform(*config.hesitation))
                 b.jump(land, surf, pick, turn_dir=turn)
                 return True
             turn = planner.turn_to(name, st.xz, st.yaw, _heading(approach))
@@ -424,7 +495,9 @@ def _build(pick, b, planner: RoomPlanner, rng, config: PlannerConfig) -> bool:
             turn2 = planner.turn_to(name, take, end_yaw, float(np.arctan2(d[0], d[1])), JUMP_TWIST)
             if turn2 is None:
                 continue
-            b.walk_path(approach, WALK, rng.uniform(*config.walk_speed), turn_dir=turn)
+            b.walk_path(approach, WALK.scaled(scale), rng.uniform(*config.walk_speed) * scale ** 0.5, turn_dir=turn)
+            if rng.random() < config.hesitate:  # stop at the edge, look, then go
+                b.idle(rng.uniform(*config.hesitation))
             b.jump(land, surf, pick, turn_dir=turn2)
             return True
         return False

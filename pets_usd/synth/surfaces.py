@@ -2,8 +2,12 @@
 
 The cat is reduced to two rectangles in its own ground frame (x = left, z = forward):
 ``PAW_RECT``, which must lie on the surface, and ``BODY_RECT``, which must not touch any
-obstacle standing in the cat's height band above the surface. These cheap, exact tests
-steer planning; the skinned mesh is checked afterwards (:mod:`pets_usd.synth.checks`).
+obstacle standing in the cat's height band above the surface. Surfaces and obstacles may
+be turned about +Y (rotated furniture): obstacles are oriented rectangles and the tests are
+separating-axis tests on both shapes' axes. The rectangles are those of the template cat
+(body length 0.45 m); ``SurfaceMap.scale`` scales them for a smaller or larger cat. These
+cheap, exact tests steer planning; the skinned mesh is checked afterwards
+(:mod:`pets_usd.synth.checks`).
 """
 
 from __future__ import annotations
@@ -28,11 +32,14 @@ class SurfaceMap:
 
     Attributes:
         surface: the support surface.
-        obstacles: float [K, 4] rectangles (x0, z0, x1, z1) of boxes crossing the band above it.
+        obstacles: float [K, 7] oriented rectangles of boxes crossing the band above it:
+            (x0, z0, x1, z1) in the box's own frame, its yaw, and its pivot (px, pz).
+        scale: the cat's size relative to the template's; the cat-frame rectangles scale with it.
     """
 
     surface: Surface
     obstacles: np.ndarray
+    scale: float = 1.0
 
     def pose_ok(self, xz: np.ndarray, yaw: np.ndarray, paws: bool = True, body: bool = True,
                 paw_rect=PAW_RECT, body_rect=BODY_RECT) -> np.ndarray:
@@ -42,6 +49,8 @@ class SurfaceMap:
         """
         xz = np.atleast_2d(np.asarray(xz, dtype=np.float64))
         yaw = np.broadcast_to(np.asarray(yaw, dtype=np.float64), xz.shape[:1])
+        paw_rect = tuple(v * self.scale for v in paw_rect)
+        body_rect = tuple(v * self.scale for v in body_rect)
         ok = np.ones(len(xz), dtype=bool)
         if paws:
             c = _rect_corners(xz, yaw, paw_rect)  # [N, 4, 2]
@@ -53,30 +62,53 @@ class SurfaceMap:
     def grid(self, cell: float = 0.05, clearance: float = 0.1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Occupancy for root positions: (free bool [nx, nz], x centres [nx], z centres [nz]).
 
-        A cell is free when a disc of radius ``clearance`` around it touches no obstacle and
-        the paw rectangle fits on the surface for at least the heading of its long axis.
+        The grid lies in the surface's own frame (``surface.to_world`` maps its points to the
+        room). A cell is free when a disc of radius ``clearance`` around it touches no obstacle
+        and the paw rectangle fits on the surface for at least the heading of its long axis.
         """
         s = self.surface
         xs = np.arange(s.lo[0] + cell / 2, s.hi[0], cell)
         zs = np.arange(s.lo[1] + cell / 2, s.hi[1], cell)
         gx, gz = np.meshgrid(xs, zs, indexing="ij")
-        pts = np.stack([gx, gz], -1).reshape(-1, 2)
-        free = s.contains(pts, margin=-PAW_RECT[0] + 0.01)
-        for x0, z0, x1, z1 in self.obstacles:
-            dx = np.maximum(np.maximum(x0 - pts[:, 0], pts[:, 0] - x1), 0)
-            dz = np.maximum(np.maximum(z0 - pts[:, 1], pts[:, 1] - z1), 0)
-            free &= np.hypot(dx, dz) > clearance
+        local = np.stack([gx, gz], -1).reshape(-1, 2)
+        free = (local[:, 0] >= s.lo[0] - PAW_RECT[0] * self.scale + 0.01) & (local[:, 0] <= s.hi[0] + PAW_RECT[0] * self.scale - 0.01)
+        free &= (local[:, 1] >= s.lo[1] - PAW_RECT[0] * self.scale + 0.01) & (local[:, 1] <= s.hi[1] + PAW_RECT[0] * self.scale - 0.01)
+        pts = s.to_world(local)
+        for x0, z0, x1, z1, oyaw, px, pz in self.obstacles:
+            q = _to_frame(pts, oyaw, px, pz)
+            dx = np.maximum(np.maximum(x0 - q[:, 0], q[:, 0] - x1), 0)
+            dz = np.maximum(np.maximum(z0 - q[:, 1], q[:, 1] - z1), 0)
+            free &= np.hypot(dx, dz) > clearance * self.scale
         return free.reshape(gx.shape), xs, zs
 
 
-def surface_map(room, surface: Surface, band: float = BAND) -> SurfaceMap:
-    """Obstacles above ``surface``: every room box whose height range crosses (h + 1 cm, h + band)."""
+def surface_map(room, surface: Surface, band: float = BAND, scale: float = 1.0) -> SurfaceMap:
+    """Obstacles above ``surface``: every room box whose height range crosses (h + 1 cm, h + band x scale)."""
     h = surface.height
     rects = []
     for _, b in room.boxes():
-        if b.hi[1] > h + 0.01 and b.lo[1] < h + band:
-            rects.append((b.lo[0], b.lo[2], b.hi[0], b.hi[2]))
-    return SurfaceMap(surface, np.array(rects, dtype=np.float64).reshape(-1, 4))
+        if b.hi[1] > h + 0.01 and b.lo[1] < h + band * scale:
+            rects.append((b.lo[0], b.lo[2], b.hi[0], b.hi[2], b.yaw, b.pivot[0], b.pivot[1]))
+    return SurfaceMap(surface, np.array(rects, dtype=np.float64).reshape(-1, 7), scale)
+
+
+def _to_frame(xz: np.ndarray, yaw, px, pz) -> np.ndarray:
+    """Room points ``xz`` [..., 2] in the frame turned by ``yaw`` about +Y with origin (px, pz)."""
+    from pets_usd.synth.furniture import rotate_xz
+
+    return rotate_xz(np.asarray(xz, dtype=np.float64) - np.array([px, pz]), -yaw)
+
+
+def _obstacle_corners(obstacles: np.ndarray) -> np.ndarray:
+    """Room corners [K, 4, 2] of oriented obstacle rectangles [K, 7]."""
+    from pets_usd.synth.furniture import rotate_xz
+
+    o = obstacles
+    local = np.stack([o[:, [0, 1]], o[:, [2, 1]], o[:, [2, 3]], o[:, [0, 3]]], axis=1)  # [K, 4, 2]
+    c, s = np.cos(o[:, 4])[:, None], np.sin(o[:, 4])[:, None]
+    wx = local[..., 0] * c + local[..., 1] * s
+    wz = -local[..., 0] * s + local[..., 1] * c
+    return np.stack([wx + o[:, 5:6], wz + o[:, 6:7]], -1)
 
 
 def _rect_corners(xz: np.ndarray, yaw: np.ndarray, rect) -> np.ndarray:
@@ -91,17 +123,18 @@ def _rect_corners(xz: np.ndarray, yaw: np.ndarray, rect) -> np.ndarray:
 
 
 def _rects_hit(xz: np.ndarray, yaw: np.ndarray, rect, obstacles: np.ndarray) -> np.ndarray:
-    """Whether the oriented cat rectangle overlaps any axis-aligned obstacle (separating axes) -> [N]."""
+    """Whether the oriented cat rectangle overlaps any oriented obstacle [K, 7] (separating axes) -> [N]."""
     corners = _rect_corners(xz, yaw, rect)  # [N, 4, 2]
-    cmin, cmax = corners.min(1), corners.max(1)  # [N, 2]
-    o = obstacles[None]  # [1, K, 4]
-    # world axes
-    sep = (cmax[:, None, 0] <= o[..., 0]) | (cmin[:, None, 0] >= o[..., 2])
-    sep |= (cmax[:, None, 1] <= o[..., 1]) | (cmin[:, None, 1] >= o[..., 3])
+    o = obstacles[None]  # [1, K, 7]
+    # each obstacle's own axes: the cat's corners in the obstacle's frame
+    rel = corners[:, None, :, :] - o[..., None, 5:7]  # [N, K, 4, 2]
+    oc_, os_ = np.cos(o[..., 4])[..., None], np.sin(o[..., 4])[..., None]
+    lx = rel[..., 0] * oc_ - rel[..., 1] * os_
+    lz = rel[..., 0] * os_ + rel[..., 1] * oc_
+    sep = (lx.max(-1) <= o[..., 0]) | (lx.min(-1) >= o[..., 2])
+    sep |= (lz.max(-1) <= o[..., 1]) | (lz.min(-1) >= o[..., 3])
     # the cat's own axes
-    oc = np.stack(
-        [o[..., [0, 1]], o[..., [2, 1]], o[..., [2, 3]], o[..., [0, 3]]], axis=-2
-    )  # [1, K, 4, 2]
+    oc = _obstacle_corners(obstacles)[None]  # [1, K, 4, 2]
     c, s = np.cos(yaw), np.sin(yaw)
     fwd = np.stack([s, c], -1)  # [N, 2]
     left = np.stack([c, -s], -1)

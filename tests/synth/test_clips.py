@@ -86,14 +86,20 @@ def test_cat_like_speeds_and_accelerations(generated_clips, jump_clip):
         ground_v = ~(jump[1:] | jump[:-1])
         ground_a = ~(jump[2:] | jump[1:-1] | jump[:-2])
         hv = np.linalg.norm(v[:, [0, 2]], axis=-1)
-        assert hv[ground_v].max() <= 2.0  # trot tops out below 2 m/s
+        gallop_v = (labels[1:] == "gallop") | (labels[:-1] == "gallop")
+        gallop_a = (labels[2:] == "gallop") | (labels[1:-1] == "gallop") | (labels[:-2] == "gallop")
+        assert hv[ground_v & ~gallop_v].max() <= 2.0  # trot tops out below 2 m/s
+        if gallop_v.any():  # PlannerConfig.gallop_speed tops out at 3 m/s (x sqrt(scale) <= 1.1 for 0.55 m cats)
+            assert hv[gallop_v & ground_v].max() <= 3.0 * 1.11
         walk = (labels[1:] == "walk") & ground_v
         if walk.any():
             assert hv[walk].max() <= 1.0
         trot = (labels[1:] == "trot") & ground_v
         if trot.any():
             assert hv[trot].max() <= 2.0
-        assert np.linalg.norm(a[ground_a][:, [0, 2]], axis=-1).max() <= 4.0
+        assert np.linalg.norm(a[ground_a & ~gallop_a][:, [0, 2]], axis=-1).max() <= 4.0
+        if (ground_a & gallop_a).any():  # gallops speed up and corner at GAIT_ACCEL["gallop"] = 6 m/s^2
+            assert np.linalg.norm(a[ground_a & gallop_a][:, [0, 2]], axis=-1).max() <= 6.0 * 1.1
         assert np.linalg.norm(a[ground_a], axis=-1).max() <= 1.5 * G
         if jump.any():
             assert np.linalg.norm(a[~ground_a], axis=-1).max() <= 12 * G  # push-off and landing

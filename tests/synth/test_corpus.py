@@ -26,6 +26,7 @@ def _files(folder):
 def test_layout(tiny):
     files = set(_files(tiny))
     assert {"cat.usda", "corpus.json", "scenes/room_0000.usda", "scenes/room_0001.usda",
+            "cats/cat_0000.usda", "cats/cat_0001.usda",
             "anims/room_0000_clip_00.usda", "anims/room_0001_clip_00.usda",
             "shots/room_0000_clip_00.usda", "shots/room_0001_clip_00.usda"} == files
     manifest = json.loads((tiny / "corpus.json").read_text())

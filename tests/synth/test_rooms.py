@@ -22,9 +22,15 @@ def test_layout_rules(seed):
         fp = f.footprint
         assert -sx / 2 - 1e-9 <= fp.lo[0] and fp.hi[0] <= sx / 2 + 1e-9
         assert -sz / 2 - 1e-9 <= fp.lo[2] and fp.hi[2] <= sz / 2 + 1e-9
-        assert 0.3 <= f.top_height <= 1.2, (f.name, f.top_height)
+        if f.kind == "clutter":  # low things to walk around, no surface
+            assert 0.08 <= f.top_height <= 0.3 and not f.surfaces
+        else:
+            assert 0.3 <= f.top_height <= 1.2, (f.name, f.top_height)
         for s in f.surfaces:
-            assert 0.3 <= s.height <= 1.2
+            assert (0.22 if f.kind == "steps" else 0.3) <= s.height <= 1.2
+        if room.notch is not None:  # nothing stands in the block cut out of an L-shaped room
+            x0, z0, x1, z1 = room.notch
+            assert fp.hi[0] <= x0 or fp.lo[0] >= x1 or fp.hi[2] <= z0 or fp.lo[2] >= z1
     for a, b in itertools.combinations(room.furniture, 2):
         fa, fb = a.footprint, b.footprint
         gap_x = max(fb.lo[0] - fa.hi[0], fa.lo[0] - fb.hi[0])
@@ -62,8 +68,9 @@ def test_furniture_has_seats_backs_and_legs():
 
 def test_turned_furniture_stays_axis_aligned():
     rng = np.random.default_rng(3)
-    a = make_furniture("sofa", "s", np.random.default_rng(5), 0)
-    b = make_furniture("sofa", "s", np.random.default_rng(5), 1)
+    a = make_furniture("sofa", "s", np.random.default_rng(5), 0.0)
+    b = make_furniture("sofa", "s", np.random.default_rng(5), np.pi / 2)
+    assert all(part.yaw == 0.0 for _, part in b.parts)  # a quarter turn is stored axis-aligned
     wa = a.footprint.hi[0] - a.footprint.lo[0]
     db = b.footprint.hi[2] - b.footprint.lo[2]
     assert wa == pytest.approx(db)
@@ -84,13 +91,14 @@ def test_scene_layer_validates_with_metadata(tmp_path):
     assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0
     assert "pets-usd" in stage.GetRootLayer().customLayerData["creator"]
     meshes = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)]
-    assert len(meshes) == 1 + 4 + len(room.furniture)
+    assert len(meshes) == 1 + 4 + (room.notch is not None) + len(room.furniture)
     for p in meshes:
         assert UsdGeom.Mesh(p).GetDisplayColorPrimvar().Get() is not None
     got = {s.name: s for s in read_surfaces(stage)}
     for s in room.surfaces:
         assert got[s.name].height == pytest.approx(s.height)
         assert got[s.name].lo == pytest.approx(s.lo)
+        assert got[s.name].yaw == pytest.approx(s.yaw) and got[s.name].pivot == pytest.approx(s.pivot)
 
 
 def test_write_scene_refuses_to_overwrite(tmp_path):

@@ -7,6 +7,7 @@ import pytest
 
 from pets_usd.synth.gait import TROT, WALK, step_feet
 from pets_usd.core.kinematics.legs import leg_chains, rest_ground_points, solve_legs
+from pets_usd.synth.furniture import rotate_xz
 from pets_usd.synth.rooms import generate_room
 from pets_usd.synth.surfaces import STAND_PAW_RECT, support_height, surface_map
 
@@ -29,7 +30,8 @@ def test_pose_ok_on_floor_and_against_obstacles():
             t = tables[0]
             mid = np.array([(t.footprint.lo[0] + t.footprint.hi[0]) / 2, (t.footprint.lo[2] + t.footprint.hi[2]) / 2])
             under = surface_map(r, r.floor)
-            assert not any(x0 < mid[0] < x1 and z0 < mid[1] < z1 for x0, z0, x1, z1 in under.obstacles)
+            assert not any(x0 < q[0] < x1 and z0 < q[1] < z1 for x0, z0, x1, z1, yaw, px, pz in under.obstacles
+                           for q in [rotate_xz(mid - np.array([px, pz]), -yaw)])
             break
 
 

@@ -9,7 +9,9 @@ def add_parser(sub, name, help_text):
     p = sub.add_parser(
         name,
         help=help_text,
-        description="Build a corpus folder: cat.usda (the template asset), scenes/room_XXXX.usda (furnished rooms), "
+        description="Build a corpus folder: cat.usda (the template asset), cats/cat_XXXX.usda (each room's cat, "
+        "body length drawn per room), scenes/room_XXXX.usda (furnished rooms, some L-shaped, furniture at any yaw, "
+        "real assets such as ../shared/data/rooms/SheenChair.glb where present), "
         "anims/room_XXXX_clip_YY.usda (animation layers with per-frame behaviour labels) and "
         "shots/room_XXXX_clip_YY.usda (each clip composed with its room), plus corpus.json. "
         "A fixed seed gives byte-identical files whatever --workers.",
