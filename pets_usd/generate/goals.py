@@ -276,8 +276,8 @@ class GoalPlanner:
         pos = pose[:3, 3]
         for _ in range(len(st.goals) + 2):
             if st.beat >= len(st.goals):
-                if not self.wander:
-                    st.label = st.label if st.last is not None else None
+                if not self.wander:  # the direction is played out: stay at the last spot
+                    st.label = "idle" if st.last is not None else None
                     return (None if st.last is None else st.last.copy()), st.label
                 st.goals.append(self._wander_goal(st, pos))
             g = st.goals[st.beat]
@@ -343,7 +343,7 @@ class GoalPlanner:
             travelled += d
             if travelled >= budget:
                 return pts[k + 1].copy(), gait
-        return pts[-1].copy(), (g.beat.behavior if g.beat.behavior in ("jump_up", "jump_down") else gait)
+        return pts[-1].copy(), gait
 
     def _wander_goal(self, st: _State, pos: np.ndarray) -> ResolvedGoal:
         """A seeded random reachable spot 1-4 m (x body scale) away, with a random arrival behaviour."""
