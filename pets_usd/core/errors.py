@@ -58,8 +58,8 @@ class OutputExistsError(PetsError):
         super().__init__(f"{self.path}: already exists (not overwritten without force)")
 
 
-__all__ = ["CLIError", "ConfigError", "InputError", "OutputExistsError", "PetsError"]
-
-
 class LimitError(PetsError):
     """A request beyond a documented limit (frames per sample, samples per call), refused before any work."""
+
+
+__all__ = ["CLIError", "ConfigError", "InputError", "LimitError", "OutputExistsError", "PetsError"]

@@ -12,9 +12,14 @@ The layer keeps the file's own numbers: its ``upAxis`` and ``metersPerUnit`` are
 nothing is resampled; readers convert through :class:`pets_usd.usd.stage.StageFrame`.
 
 Example:
+    >>> import pathlib, tempfile
     >>> from pets_usd.ingest.meshes import import_mesh
-    >>> import_mesh("chair.glb", "chair.usda")          # doctest: +SKIP
-    PosixPath('chair.usda')
+    >>> from pets_usd.usd.validate import validate_layer
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "tile.obj").write_text("v 0 0 0\\nv 1 0 0\\nv 1 0 1\\nv 0 0 1\\nf 1 2 3 4\\n")
+    >>> layer = import_mesh(d / "tile.obj", d / "tile.usda", up="y", units="cm")
+    >>> layer.name, validate_layer(layer)
+    ('tile.usda', [])
 """
 
 from __future__ import annotations
@@ -116,9 +121,12 @@ def load_mesh_file(path: str | os.PathLike) -> list[ImportedMesh]:
         InputError: the file is missing, of an unknown type, unreadable or holds no triangles.
 
     Example:
-        >>> meshes = load_mesh_file("room.ply")            # doctest: +SKIP
-        >>> meshes[0].points.shape                        # doctest: +SKIP
-        (11507, 3)
+        >>> import pathlib, tempfile
+        >>> obj = pathlib.Path(tempfile.mkdtemp()) / "tile.obj"
+        >>> _ = obj.write_text("v 0 0 0\\nv 1 0 0\\nv 1 0 1\\nv 0 0 1\\nf 1 2 3 4\\n")
+        >>> meshes = load_mesh_file(obj)
+        >>> meshes[0].points.shape, meshes[0].faces.tolist()   # the quad as two triangles
+        ((4, 3), [[0, 1, 2], [2, 3, 0]])
     """
     import trimesh
 

@@ -11,6 +11,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 from bvh_fixtures import write_quad_bvh  # noqa: E402
 
+from pets_usd.cli.main import EXIT_INPUT  # bad input file or an existing output: exit 3
 from pets_usd.core.errors import InputError  # noqa: E402
 from pets_usd.ingest.bvh import RetargetConfig, parse_bvh, retarget_to_quad, write_bvh_skeleton  # noqa: E402
 
@@ -138,9 +139,9 @@ def test_cli_bvh_own_skeleton_and_retarget(tmp_path, capsys):
     bad = tmp_path / "map.json"
     bad.write_text('{"L_hip": "NoSuchJoint"}')
     out = tmp_path / "x.usda"
-    assert main(["import", "bvh", str(bvh), "-o", str(out), "--retarget-to", str(cat), "--map", str(bad)]) == 2
+    assert main(["import", "bvh", str(bvh), "-o", str(out), "--retarget-to", str(cat), "--map", str(bad)]) == EXIT_INPUT
     err = capsys.readouterr().err
     assert "NoSuchJoint" in err and str(bad) in err and not out.exists()
     # a layer is never overwritten without --force
-    assert main(["import", "bvh", str(bvh), "-o", str(own)]) == 2
+    assert main(["import", "bvh", str(bvh), "-o", str(own)]) == EXIT_INPUT
     assert main(["import", "bvh", str(bvh), "-o", str(own), "--force", "--up", "z"]) == 0

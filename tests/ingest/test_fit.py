@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pets_usd.cli.main import EXIT_INPUT  # bad input file or an existing output: exit 3
 
 
 def _known_motion(cat, num_frames=8, seed=1):
@@ -91,11 +92,11 @@ def test_fit_cli_writes_layer_from_files(tmp_path, capsys):
 def test_fit_bad_input(tmp_path, capsys):
     from pets_usd.cli.main import main
 
-    assert main(["fit", str(tmp_path / "missing"), "-o", str(tmp_path / "a.usda")]) == 2
+    assert main(["fit", str(tmp_path / "missing"), "-o", str(tmp_path / "a.usda")]) == EXIT_INPUT
     assert "no such file or folder" in capsys.readouterr().err
     (tmp_path / "f").mkdir()
     (tmp_path / "f" / "0.xyz").write_text("1 2 nan\n" * 20)
-    assert main(["fit", str(tmp_path / "f"), "-o", str(tmp_path / "a.usda")]) == 2
+    assert main(["fit", str(tmp_path / "f"), "-o", str(tmp_path / "a.usda")]) == EXIT_INPUT
     err = capsys.readouterr().err
     assert "NaN" in err and "0.xyz" in err and "Traceback" not in err
     assert not (tmp_path / "a.usda").exists()

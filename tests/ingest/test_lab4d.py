@@ -12,6 +12,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 from lab4d_fixtures import CV, bone_centres, fk, write_lab4d_export  # noqa: E402
 
+from pets_usd.cli.main import EXIT_INPUT  # bad input file or an existing output: exit 3
 from pets_usd.core.errors import InputError  # noqa: E402
 from pets_usd.ingest.lab4d import Lab4DImportConfig, import_lab4d, read_export  # noqa: E402
 
@@ -199,14 +200,14 @@ def test_bad_exports_fail_cleanly(tmp_path, case, capsys):
     code = main(["import", "lab4d", str(fx.folder), "-o", str(out)])
     err = capsys.readouterr().err
     errors = [line for line in err.splitlines() if "error" in line]
-    assert code == 2 and len(errors) == 1 and str(path) in errors[0] and "Traceback" not in err
+    assert code == EXIT_INPUT and len(errors) == 1 and str(path) in errors[0] and "Traceback" not in err
     assert not out.exists() or not any(out.iterdir())
 
 
 def test_missing_and_mismatched_files(tmp_path, capsys):
     from pets_usd.cli.main import main
 
-    assert main(["import", "lab4d", str(tmp_path / "nope"), "-o", str(tmp_path / "o")]) == 2
+    assert main(["import", "lab4d", str(tmp_path / "nope"), "-o", str(tmp_path / "o")]) == EXIT_INPUT
     assert "no such folder" in capsys.readouterr().err
     fx = write_lab4d_export(tmp_path / "e", "main", None, num_frames=3, max_vertices=300)
     next(fx.folder.glob("cat-00001.obj")).unlink()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pets_usd.cli.main import EXIT_INPUT  # bad input file or an existing output: exit 3
 from pets_usd.core.errors import InputError
 from pets_usd.ingest.meshes import import_mesh, load_mesh_file
 
@@ -112,7 +113,7 @@ def test_cli_import_mesh(tmp_path, capsys):
     out = tmp_path / "box.usda"
     assert main(["import", "mesh", str(src), "-o", str(out), "--up", "z", "--units", "mm"]) == 0
     assert _errors(out) == []
-    assert main(["import", "mesh", str(tmp_path / "none.obj"), "-o", str(tmp_path / "n.usda")]) == 2
+    assert main(["import", "mesh", str(tmp_path / "none.obj"), "-o", str(tmp_path / "n.usda")]) == EXIT_INPUT
     err = capsys.readouterr().err
     assert "none.obj: no such file" in err and "Traceback" not in err
 

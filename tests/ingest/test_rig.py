@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pets_usd.cli.main import EXIT_INPUT  # bad input file or an existing output: exit 3
 from pets_usd.core.errors import InputError
 from pets_usd.ingest.rig import RigConfig, rig_mesh
 from pets_usd.core.species.quad import QUAD_NAMES, QUAD_PARENTS
@@ -150,7 +151,7 @@ def test_rig_bad_input(tmp_path, capsys):
         rig_mesh(tmp_path / "none.obj", tmp_path / "o.usda")
     flat = tmp_path / "flat.obj"
     trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], process=False).export(flat)
-    assert main(["rig", str(flat), "-o", str(tmp_path / "o.usda")]) == 2
+    assert main(["rig", str(flat), "-o", str(tmp_path / "o.usda")]) == EXIT_INPUT
     err = capsys.readouterr().err
     assert str(flat) in err and "Traceback" not in err
     assert not (tmp_path / "o.usda").exists()
