@@ -135,6 +135,8 @@ class RenderResult:
         frame_seconds: that time for every frame (the first includes Mitsuba's JIT compilation).
         wall_seconds: the whole loop over the frames (posing, rendering, denoising and writing,
             overlapped), without building the scene.
+        loop_seconds: per frame, the loop's time from this frame's start to the next one's
+            (the last one's up to its file being written): the overlapped cost of a frame.
         exposure: the display exposure used (stops).
         denoised: whether the displayed frames were denoised.
         lighting: ``stage`` (its UsdLux lights), ``interior`` or ``outdoor`` (the automatic rig).
@@ -151,6 +153,7 @@ class RenderResult:
     seconds_per_frame: float = 0.0
     frame_seconds: list[float] = field(default_factory=list)
     wall_seconds: float = 0.0
+    loop_seconds: list[float] = field(default_factory=list)
     exposure: float = 0.0
     denoised: bool = False
     lighting: str = "stage"
@@ -394,8 +397,12 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
             pending.append(writer.submit(finish, i, t, layers, scene.camera))
             while len(pending) > 1:  # at most one frame waiting behind the one being written
                 pending.pop(0).result()
+            result.loop_seconds.append(_time.perf_counter() - start)
+        drain = _time.perf_counter()
         for fut in pending:
             fut.result()
+        if result.loop_seconds:
+            result.loop_seconds[-1] += _time.perf_counter() - drain
         result.wall_seconds = _time.perf_counter() - loop_start
     result.gif = plan.get("gif")
     result.mp4 = plan.get("mp4")

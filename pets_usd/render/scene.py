@@ -62,6 +62,9 @@ class SceneConfig:
     aovs: bool = False
 
 
+#: scene key of the shape group that holds the meshes that never move (emitting ones excepted)
+STATIC_GROUP = "static_group"
+
 #: Mitsuba ``aov`` integrator channels after RGBA: albedo RGB, shading normal XYZ
 AOV_SPEC = "albedo:albedo,nn:sh_normal"
 
@@ -205,6 +208,7 @@ class StageScene:
             integrator = {"type": "aov", "aovs": AOV_SPEC, "integrator": integrator}
         scene_dict: dict = {"type": "scene", "integrator": integrator}
         shapes: dict = {}
+        static: list[str] = []
         self.dynamic: list[RenderMesh] = []
         for mesh in self.meshes:
             surface = None
@@ -216,9 +220,17 @@ class StageScene:
             pts = self._points(mesh, t0)
             pos, nrm = mesh.world_positions(t0, pts), mesh.world_normals(t0, pts)
             bsdf = surface_bsdf(mi, surface, mesh, textures)
-            shapes[mesh.name] = _mitsuba_mesh(mi, mesh, pos, nrm, bsdf, emitter_for(surface))
+            emitter = emitter_for(surface)
+            shapes[mesh.name] = _mitsuba_mesh(mi, mesh, pos, nrm, bsdf, emitter)
             if mesh.poser.varying:
                 self.dynamic.append(mesh)
+            elif emitter is None:
+                static.append(mesh.name)
+        if self.dynamic and static:
+            # The still meshes in one instanced shape group: their acceleration structure is built
+            # once, and a frame's params.update() rebuilds only the top level (the moving meshes).
+            scene_dict[STATIC_GROUP] = {"type": "shapegroup", **{k: shapes.pop(k) for k in static}}
+            scene_dict["static_instance"] = {"type": "instance", "shapegroup": {"type": "ref", "id": STATIC_GROUP}}
         scene_dict.update(shapes)
 
         # Camera: explicit path, else the stage's first camera, else automatic framing.
