@@ -33,6 +33,7 @@ def write_bad_stages(folder: Path) -> dict[str, Path]:
         p.write_bytes(data.encode() if isinstance(data, str) else data)
         out[p.stem] = p
 
+    put("good.usda", GOOD_MESH)  # the valid scene every broken one below differs from in one thing
     put("truncated.usda", GOOD_MESH[: len(GOOD_MESH) // 2])
     put("garbage.usda", "#usda 1.0\n(((( this is not usd ]]]")
     put("garbage.usdc", b"PXR-USDC" + bytes(range(256)) * 4)
@@ -48,6 +49,55 @@ def write_bad_stages(folder: Path) -> dict[str, Path]:
     put("bad_indices.usda", GOOD_MESH.replace("[0, 1, 2, 0, 2, 3]", "[0, 1, 2, 0, 2, 99]"))
     put("bad_counts.usda", GOOD_MESH.replace("[3, 3]", "[3, 4]"))
     put("zero_area.usda", GOOD_MESH.replace("(2, 0, -2), (2, 0, 2), (-2, 0, 2)", "(-2, 0, -2), (-2, 0, -2), (-2, 0, -2)"))
+    return out
+
+
+def write_bad_pets(folder: Path, cat: Path) -> dict[str, Path]:
+    """Broken pet assets, each the valid ``cat`` asset with one thing wrong (what stands in its name)."""
+    import numpy as np
+    from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    out: dict[str, Path] = {}
+    text = Path(cat).read_text()
+
+    def edited(name: str, edit) -> None:
+        path = folder / f"{name}.usda"
+        path.write_text(text)
+        stage = Usd.Stage.Open(str(path))
+        edit(stage)
+        stage.GetRootLayer().Save()
+        out[name] = path
+
+    def body(stage) -> UsdGeom.Mesh:
+        return UsdGeom.Mesh(stage.GetPrimAtPath("/Cat/Geom/Body"))
+
+    def nan_point(stage) -> None:
+        pts = np.array(body(stage).GetPointsAttr().Get(), dtype=np.float32)
+        pts[7, 1] = np.nan
+        body(stage).GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(pts))
+
+    def index_out_of_range(stage) -> None:
+        idx = np.array(body(stage).GetFaceVertexIndicesAttr().Get())
+        idx[-1] = len(body(stage).GetPointsAttr().Get()) + 5
+        body(stage).GetFaceVertexIndicesAttr().Set(idx.tolist())
+
+    def no_weights(stage) -> None:
+        for name in ("primvars:skel:jointIndices", "primvars:skel:jointWeights"):
+            body(stage).GetPrim().RemoveProperty(name)
+
+    def rotated_bind(stage) -> None:
+        skel = UsdSkel.Skeleton(stage.GetPrimAtPath("/Cat/Skel"))
+        binds = list(skel.GetBindTransformsAttr().Get())
+        binds[3] = Gf.Matrix4d().SetRotate(Gf.Rotation(Gf.Vec3d(0, 1, 0), 30)) * binds[3]
+        skel.GetBindTransformsAttr().Set(binds)
+
+    edited("nan_points", nan_point)
+    edited("bad_indices", index_out_of_range)
+    edited("no_weights", no_weights)
+    edited("rotated_bind", rotated_bind)
+    (folder / "truncated.usda").write_text(text[: len(text) // 2])
+    out["truncated"] = folder / "truncated.usda"
     return out
 
 
