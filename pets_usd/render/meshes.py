@@ -11,6 +11,10 @@ skeleton's world transform. No skinning maths lives here.
 
 Meshes bound to several materials through GeomSubsets are split into one
 :class:`RenderMesh` per material; they share the poser.
+
+Kept as one module (about 590 lines) on purpose: it has one job, USD prims to posed triangle
+tables, and its parts (primvar interpolation and corner indexing, gprim tessellation, posers)
+all build and read the same per-corner tables; split, those internals would cross modules.
 """
 
 from __future__ import annotations

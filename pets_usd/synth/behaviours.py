@@ -10,6 +10,10 @@ Conventions: ground pose = (x, z, yaw) on a surface of height h, yaw turning +Z 
 body pitch > 0 lifts the nose. Speeds and accelerations are cat-like: walk 0.5-0.9 m/s,
 trot 1.1-1.8 m/s, accelerations about 2 m/s^2 outside jumps; jumps are ballistic (g = 9.81)
 with a take-off push and a landing absorb.
+
+Kept as one module (about 530 lines) on purpose: every behaviour is a method of
+:class:`ClipBuilder` that reads and advances the same state (ground pose, support surface,
+planted paws) through its private key builders; split, one state machine would be scattered.
 """
 
 from __future__ import annotations
