@@ -71,6 +71,36 @@ def main() -> None:
         print(f"warm process, ratio cold/warm scene cache: total {cold[0] / warm[0]:.2f}x; "
               f"stage_read {cold[1]['stage_read'] / max(warm[1]['stage_read'], 1e-9):.1f}x; "
               f"first call / warm-process cold: {best['first'][0] / cold[0]:.2f}x")
+        _affordance_lines(room, tmp, model, cache, args.repeats)
+
+
+def _affordance_lines(room, tmp: Path, model, cache: Path, repeats: int) -> None:
+    """Affordances plus 3 samples x 10 s (wandering: every clip gets a planned goal), cold and cached.
+
+    ``cold`` empties the cache folder first (scene geometry and affordances are both rebuilt);
+    ``cached`` reuses both. Printed as their own lines, with the affordance part on its own.
+    """
+    from pets_usd.generate.sampling import GenerateConfig, generate
+
+    def run(label: str) -> tuple[float, dict]:
+        cfg = GenerateConfig(samples=3, seconds=10.0, seed=0, use_cache=True)
+        t0 = time.perf_counter()
+        res = generate(room, tmp / "cat.usda", tmp / f"aff_{label}" / "shot.usda", cfg, start="-3.5,0,-4.5,90",
+                       model=model, force=True)
+        hit = res.scene_from_cache and res.plan.from_cache
+        assert hit == (label == "cached"), (label, res.scene_from_cache, res.plan.from_cache)
+        return time.perf_counter() - t0, res.timings
+
+    runs: dict[str, list] = {"cold": [], "cached": []}
+    for _ in range(repeats):
+        shutil.rmtree(cache, ignore_errors=True)
+        runs["cold"].append(run("cold"))
+        runs["cached"].append(run("cached"))
+    for label, rs in runs.items():
+        total, timings = min(rs, key=lambda r: r[0])
+        parts = ", ".join(f"{k} {v:.3f}s" for k, v in timings.items())
+        print(f"affordances + 3 samples x 10 s, {label:6s}: best total {total:.3f}s of "
+              f"[{', '.join(f'{r[0]:.3f}' for r in rs)}]; affordances {timings['affordances']:.3f}s; {parts}")
 
 if __name__ == "__main__":
     main()

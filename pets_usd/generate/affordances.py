@@ -300,7 +300,7 @@ def _steep_occupancy(query: SceneQuery, x0: float, z0: float, shape: tuple[int, 
     tri = query.mesh.vertices[query.mesh.faces[steep]]
     e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
     n = np.ceil(np.maximum(np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1)) / (0.5 * cell)).astype(np.int64) + 1
-    n = np.minimum(n, 2000)
+    n = np.minimum(n, 400)
     # barycentric grid of (n+1)(n+2)/2 points per face
     counts = (n + 1) * (n + 2) // 2
     face = np.repeat(np.arange(len(tri)), counts)
