@@ -129,10 +129,16 @@ def cylindrical_uvs(points: np.ndarray, skeleton: Skeleton) -> np.ndarray:
 def build_cat_mesh(skeleton: Skeleton, config: CatShapeConfig = CatShapeConfig()) -> TriMesh:
     """Mesh the cat SDF with marching cubes at level 0.
 
+    The vertex count goes as ``1 / voxel**2``: the default 5 mm voxel gives about 19k
+    vertices (the default cat), a 2 cm voxel about a sixteenth of that.
+
     Example:
+        >>> import numpy as np
         >>> from pets_usd.core.species.quad import quad_skeleton
-        >>> m = build_cat_mesh(quad_skeleton())
-        >>> 10_000 <= len(m.points) <= 30_000
+        >>> m = build_cat_mesh(quad_skeleton(), CatShapeConfig(voxel=0.02))   # coarse: fast
+        >>> 500 <= len(m.points) <= 3_000, m.faces.shape[1]
+        (True, 3)
+        >>> bool(np.allclose(np.linalg.norm(m.normals, axis=1), 1.0, atol=1e-4))
         True
     """
     from skimage.measure import marching_cubes
