@@ -194,3 +194,41 @@ def test_cli_goal_flags_and_bad_goal_exit(workdir, tmp_path):
     lines = bad.stderr.strip().splitlines()
     assert len(lines) == 1 and "goal 9,0,9: off the stage" in lines[0] and "Traceback" not in bad.stderr
     assert not (tmp_path / "b.usda").exists()
+
+
+def test_goal_scorer_on_scripted_motions(tmp_path):
+    """A root that walks the graph's route to the goal scores reached with ratio ~1; one that stops
+    short does not; standing still reads as idle, not lying."""
+    from pets_usd.core.motion import Motion
+    from pets_usd.generate.goal_metrics import REACH_TOL, score_goal
+    from pets_usd.generate.sampling import standing_start
+
+    stage, query, aff = _affordances(furnished_stage(tmp_path / "room.usda"))
+    sk = default_cat().skeleton
+    start = aff.nearest_node(np.array([0.0, 0.0, -1.0]))
+    goal = aff.nearest_node(np.array([-1.0, 0.0, -0.5]))
+    route = aff.route(start, goal)
+    pts = aff.nodes[route]
+    # resample the route at walking pace (0.75 m/s at 30 fps), standing pose every frame
+    seg = np.r_[0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
+    s = np.linspace(0, seg[-1], int(seg[-1] / 0.75 * 30) + 2)
+    path = np.stack([np.interp(s, seg, pts[:, k]) for k in range(3)], 1)
+    roots, arts = [], []
+    for p in path:
+        pose = np.eye(4)
+        pose[:3, 3] = p
+        r, a = standing_start(sk, pose)
+        roots.append(r)
+        arts.append(a)
+    walk = Motion(30.0, np.array(roots), np.array(arts))
+    length = aff.route_length(route)
+    out = score_goal(walk, aff.nodes[goal], "walk", length, sk, query)
+    assert out.reached and out.behaviour_ok and out.distance < 1e-6
+    assert out.path_ratio == pytest.approx(1.0, abs=0.05)  # sampled every 0.1 s: corners cut a little
+    short = Motion(30.0, walk.root[: len(path) // 2], walk.so3[: len(path) // 2])
+    assert not score_goal(short, aff.nodes[goal], "walk", length, sk, query).reached
+    # standing still at the goal reads as idle, not as lying
+    still = Motion(30.0, np.repeat(walk.root[-1:], 30, 0), np.repeat(walk.so3[-1:], 30, 0))
+    assert score_goal(still, aff.nodes[goal], "idle", 0.0, sk, query).success
+    assert not score_goal(still, aff.nodes[goal], "lie", 0.0, sk, query).behaviour_ok
+    assert REACH_TOL * sk.body_scale == pytest.approx(0.15 * sk.body_length / 0.45)
