@@ -95,7 +95,9 @@ def test_evaluate_report_files_and_ground_truth_reference(tmp_path):
     clips[0]["jump"][5:9] = True
     res = evaluate(MotionModel(tiny_config()), clips, num_samples=3, seed=1)
     assert set(res.metrics) == set(METRICS) and len(res.per_clip) == 3
-    assert all(v == v for v in res.metrics.values())  # no NaN
+    # no NaN, but for the locomotion-run figures: undefined without a run of >= 1 s (these clips are 16 steps)
+    runs_only = {"stride_law_share", "glide_fraction", "duty_factor"}
+    assert all(v == v for k, v in res.metrics.items() if k not in runs_only)
     assert res.metrics["diversity_l1_cm"] > 0 and res.metrics["apd_path_cm"] > 0
     assert res.reference["penetration_cm"] == 0.0  # synthetic cats walk on the floor
     again = evaluate(MotionModel(tiny_config()), clips, num_samples=3, seed=1)
