@@ -108,10 +108,7 @@ def test_missing_bvh(tmp_path):
 
 
 def test_cli_bvh_own_skeleton_and_retarget(tmp_path, capsys):
-    from pxr import Usd
-
     from pets_usd.cli.main import main
-    from pets_usd.usd.animation import read_animation
     from pets_usd.usd.validate import validate_layer
 
     bvh = tmp_path / "walk.bvh"
@@ -124,15 +121,9 @@ def test_cli_bvh_own_skeleton_and_retarget(tmp_path, capsys):
     anim = tmp_path / "anim.usda"
     assert main(["import", "bvh", str(bvh), "-o", str(anim), "--up", "z", "--retarget-to", str(cat)]) == 0
     assert validate_layer(anim) == []
-    stage = Usd.Stage.CreateInMemory()
-    from pxr import UsdGeom
+    from tests.ingest.compose import composed_motion
 
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-    prim = stage.DefinePrim("/Cat")
-    prim.GetReferences().AddReference(str(cat))
-    prim.GetReferences().AddReference(str(anim))
-    motion = read_animation(stage, "/Cat")
+    motion = composed_motion(cat, anim)
     assert motion.num_frames == 12 and motion.num_joints == 25
     assert np.abs(motion.so3).max() > 0.1
     # an explicit map naming an unknown joint is refused, nothing written

@@ -56,7 +56,6 @@ def test_fit_cli_writes_layer_from_files(tmp_path, capsys):
 
     from pets_usd.cli.main import main
     from pets_usd.core.species.template import default_cat
-    from pets_usd.usd.animation import read_animation
     from pets_usd.usd.validate import validate_layer
 
     cat = default_cat()
@@ -71,21 +70,11 @@ def test_fit_cli_writes_layer_from_files(tmp_path, capsys):
                  "--model-points", "300", "--data-points", "400", "--fps", "24"])
     assert code == 0, capsys.readouterr().err
     assert validate_layer(out) == []
-    from pxr import Usd
-
-    from pets_usd.usd.stage import new_stage  # noqa: F401
+    from tests.ingest.compose import composed_motion
 
     template = tmp_path / "cat.usda"
     assert main(["template", "-o", str(template)]) == 0
-    shot = Usd.Stage.CreateInMemory()
-    from pxr import UsdGeom
-
-    UsdGeom.SetStageMetersPerUnit(shot, 1.0)
-    UsdGeom.SetStageUpAxis(shot, UsdGeom.Tokens.y)
-    prim = shot.DefinePrim("/Cat")
-    prim.GetReferences().AddReference(str(template))
-    prim.GetReferences().AddReference(str(out))
-    motion = read_animation(shot, "/Cat")
+    motion = composed_motion(template, out)
     assert motion.num_frames == 3 and motion.fps == 24
 
 
