@@ -95,3 +95,19 @@ def test_rollback_touches_nothing_on_success(tmp_path):
     with rollback_on_error([tmp_path / "t"]) as written:
         written.append(atomic_write_text(tmp_path / "a.usda", "#usda 1.0"))
     assert (tmp_path / "a.usda").read_text() == "#usda 1.0"
+
+
+@pytest.mark.parametrize("field", ["voxel", "blend", "limb_blend"])
+def test_cat_shape_config_checks_itself(field):
+    from pets_usd.core.species.template_mesh import CatShapeConfig
+
+    CatShapeConfig()
+    with pytest.raises(ConfigError, match=f"^{field} 0"):
+        CatShapeConfig(**{field: 0})
+
+
+def test_default_cat_refuses_a_body_length_out_of_range():
+    from pets_usd.core.species.template import default_cat
+
+    with pytest.raises(ConfigError, match="^body_length 0.01: expected 0.05 to 5 metres"):
+        default_cat(0.01)

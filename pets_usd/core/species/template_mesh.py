@@ -36,17 +36,26 @@ class TriMesh:
 
 @dataclass(frozen=True)
 class CatShapeConfig:
-    """Shape of the default cat mesh.
+    """Shape of the default cat mesh; checked on construction.
 
     Attributes:
-        voxel: marching-cubes voxel size in metres (sets the vertex count).
-        blend: smooth-union radius (metres) between body parts.
-        limb_blend: smooth-union radius for the legs and tail.
+        voxel: marching-cubes voxel size in metres (sets the vertex count; positive).
+        blend: smooth-union radius (metres) between body parts (positive).
+        limb_blend: smooth-union radius for the legs and tail (positive).
+
+    Raises:
+        ConfigError: a field that is not a positive number (the error names the field).
     """
 
     voxel: float = 0.005
     blend: float = 0.03
     limb_blend: float = 0.012
+
+    def __post_init__(self) -> None:
+        from pets_usd.core.config import check_positive
+
+        for name in ("voxel", "blend", "limb_blend"):
+            check_positive(name, getattr(self, name))
 
 
 def _tapered_capsule(p: np.ndarray, a: np.ndarray, b: np.ndarray, ra: float, rb: float) -> np.ndarray:
