@@ -1,10 +1,10 @@
 """pets-usd: animatable animals moving in USD scenes (Virtual Pets, CVPR 2024).
 
 Importing the package registers the project's codeless USD schemas
-(``PetsProvenanceAPI``, ``PetsLimbAPI``, ``PetsBehaviorAPI``) with USD's plug-in
-registry, so it must happen before the first stage is opened. Nothing else is
-imported until it is used: the names in :data:`__all__` load their module on first
-access, so ``import pets_usd`` costs about as much as ``import pxr``.
+(``PetsProvenanceAPI``, ``PetsLimbAPI``, ``PetsBehaviorAPI``, ``PetsGoalAPI``) with USD's
+plug-in registry, so it must happen before the first stage is opened. Nothing else is
+imported until it is used (not even ``pxr`` when it is not loaded yet): the names in
+:data:`__all__` load their module on first access.
 
 The embedding API::
 
@@ -125,11 +125,24 @@ _package.__class__ = _Package
 
 
 def _register_schemas() -> None:
-    from pxr import Plug
+    """Make USD's plug-in registry load :data:`PLUGIN_DIR` without importing pxr when it can.
+
+    Before any ``pxr`` module is loaded the folder is added to ``PXR_PLUGINPATH_NAME``, which
+    USD reads when its registry starts (so ``import pets_usd``, ``pets-usd --help`` and the
+    pytest plugin cost no USD import); once ``pxr`` is loaded it is registered directly.
+    """
+    import os
 
     if not (PLUGIN_DIR / "plugInfo.json").is_file():
         raise ImportError(f"pets_usd: schema plug-in not found in {PLUGIN_DIR} (a broken install?)")
-    Plug.Registry().RegisterPlugins(str(PLUGIN_DIR))
+    if any(name == "pxr" or name.startswith("pxr.") for name in sys.modules):
+        from pxr import Plug
+
+        Plug.Registry().RegisterPlugins(str(PLUGIN_DIR))
+        return
+    paths = [p for p in os.environ.get("PXR_PLUGINPATH_NAME", "").split(os.pathsep) if p]
+    if str(PLUGIN_DIR) not in paths:
+        os.environ["PXR_PLUGINPATH_NAME"] = os.pathsep.join([str(PLUGIN_DIR), *paths])
 
 
 _register_schemas()

@@ -167,8 +167,6 @@ def _fail(args, code: int, message: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Run one ``pets-usd`` command; return its exit status (see the module docstring)."""
-    import warnings
-
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
@@ -176,6 +174,19 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_OK
     _normalise(args)
     configure_logging(args.verbose, args.log_quiet)
+    import time
+
+    t0 = time.perf_counter()
+    log.debug("pets-usd %s: %s", args.command, {k: v for k, v in vars(args).items() if k != "func"})
+    code = _run_command(args)
+    log.info("pets-usd %s: exit %d after %.2f s", args.command, code, time.perf_counter() - t0)
+    return code
+
+
+def _run_command(args) -> int:
+    """Run the parsed command; map every failure to its exit code and one line on stderr."""
+    import warnings
+
     from pets_usd.core.errors import ConfigError, LimitError, PetsError
 
     with warnings.catch_warnings():

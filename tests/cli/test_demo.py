@@ -8,10 +8,9 @@ import sys
 from pxr import Usd
 
 from pets_usd.cli.demo import DemoConfig, run_demo
-from pets_usd.usd.validate import validate_layer
 
 
-def test_demo_end_to_end_small(tmp_path):
+def test_demo_end_to_end_small(tmp_path, usd_assert_valid):
     summary = run_demo(tmp_path, DemoConfig(samples=2, seconds=1.0, width=48, height=36, spp=2))
     names = {p.name for p in summary.files}
     assert {"room.usda", "cat.usda", "shot.usda", "anim_shot_sample_0.usda", "anim_shot_sample_1.usda",
@@ -19,7 +18,7 @@ def test_demo_end_to_end_small(tmp_path):
     for p in summary.files:
         assert p.exists() and p.stat().st_size > 0
         if p.suffix == ".usda":
-            assert validate_layer(p) == [], p
+            usd_assert_valid(p)
     stage = Usd.Stage.Open(str(tmp_path / "shot.usda"))
     vset = stage.GetPrimAtPath("/Shot/Cat").GetVariantSets().GetVariantSet("motion")
     assert vset.GetVariantNames() == ["sample_0", "sample_1"]
@@ -34,4 +33,4 @@ def test_demo_cli_refuses_to_overwrite_without_force(tmp_path):
     assert first.returncode == 0, first.stderr
     assert "floating error" in first.stdout and "shot.usda" in first.stdout
     again = subprocess.run(args, capture_output=True, text=True, timeout=600)
-    assert again.returncode == 2 and "already exists" in again.stderr
+    assert again.returncode == 3 and "already exists" in again.stderr  # bad input: exit 3

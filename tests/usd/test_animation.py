@@ -10,7 +10,6 @@ from pets_usd.usd.asset import write_cat_asset
 from pets_usd.usd.schema import Provenance, read_provenance
 from pets_usd.usd.shot import write_shot
 from pets_usd.usd.stage import StageFrame
-from pets_usd.usd.validate import validate_layer
 from tests.foundation_helpers import random_motion, usd_skinned_world_points
 
 
@@ -32,13 +31,13 @@ def _compose(tmp_path, anim, asset, frame):
 
 
 @pytest.mark.parametrize("frame", [StageFrame("Y", 1.0), StageFrame("Z", 0.01)], ids=["y_m", "z_cm"])
-def test_motion_round_trip_through_usd(tmp_path, asset, frame):
+def test_motion_round_trip_through_usd(tmp_path, asset, frame, usd_assert_valid):
     motion = random_motion(60)
     prov = Provenance(model_id="test", seed=7, source="unit", start_pose=motion.root[0])
     anim = write_animation(motion, tmp_path / "anim.usda", default_cat().skeleton, frame=frame, provenance=prov)
-    assert validate_layer(anim) == []
+    usd_assert_valid(anim)
     shot = _compose(tmp_path, anim, asset, frame)
-    assert validate_layer(shot) == []
+    usd_assert_valid(shot)
     back = read_animation(shot)
     assert back.fps == 30.0 and back.num_frames == 60 and back.labels == motion.labels
     np.testing.assert_allclose(back.root, motion.root, atol=1e-6)

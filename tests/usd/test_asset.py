@@ -6,7 +6,6 @@ from pets_usd.core.errors import OutputExistsError
 from pets_usd.core.kinematics.skinning import skin_points, skinning_transforms
 from pets_usd.core.species.template import default_cat
 from pets_usd.usd.asset import read_cat_asset, write_cat_asset
-from pets_usd.usd.validate import validate_layer
 
 
 @pytest.fixture(scope="module")
@@ -15,9 +14,9 @@ def cat():
 
 
 @pytest.mark.parametrize("method", ["dqs", "lbs"])
-def test_asset_validates_and_usdskel_skinning_matches_ours(tmp_path, cat, method):
+def test_asset_validates_and_usdskel_skinning_matches_ours(tmp_path, cat, method, usd_assert_valid):
     path = write_cat_asset(cat, tmp_path / "cat.usda", skinning=method)
-    assert validate_layer(path) == []
+    usd_assert_valid(path)
     stage = Usd.Stage.Open(str(path))
     assert stage.GetDefaultPrim().GetPath() == "/Cat"
     skel = UsdSkel.Skeleton(stage.GetPrimAtPath("/Cat/Skel"))
