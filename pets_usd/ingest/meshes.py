@@ -361,8 +361,7 @@ def import_mesh(path: str | os.PathLike, out: str | os.PathLike, up: str = "y", 
         units: the file's units (``m``, ``cm``, ``mm``, ``in``, ``ft``), authored as metersPerUnit.
         force: overwrite ``out``.
 
-    Example:
-        >>> import_mesh("sofa.obj", "sofa.usda", up="z", units="cm")   # doctest: +SKIP
+    Example: the module's (an OBJ written and imported, the layer validated).
     """
     from pets_usd.core.axes import unit_scale
     from pets_usd.core.config import StageUpAxis, Units, check_choice
