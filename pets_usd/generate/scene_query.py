@@ -37,23 +37,26 @@ def outward_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     from scipy.sparse.csgraph import connected_components
 
     tri = points[faces]
-    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(cross, axis=1)
+    normals = cross / np.maximum(norm, 1e-300)[:, None]
     if len(faces) == 0:
         return normals
-    f = len(faces)
-    rows = np.repeat(np.arange(f), 3)
-    graph = coo_matrix((np.ones(3 * f), (rows, f + faces.ravel())), shape=(f + len(points),) * 2)
-    _, label = connected_components(graph, directed=False)
-    part = label[:f]
-    centre = np.zeros((part.max() + 1, 3))
-    np.add.at(centre, part, tri.mean(1))
-    centre /= np.bincount(part)[:, None]
-    rel = tri - centre[part][:, None]
-    vol = np.bincount(part, np.einsum("ij,ij->i", rel[:, 0], np.cross(rel[:, 1], rel[:, 2])) / 6.0)
-    size = np.zeros(len(vol))
-    np.maximum.at(size, part, np.abs(rel).max((1, 2)))
-    inward = vol < -1e-3 * size ** 3
+    # parts: connected components of the vertex graph (edges v0-v1, v1-v2 of every face)
+    a = np.concatenate([faces[:, 0], faces[:, 1]])
+    b = np.concatenate([faces[:, 1], faces[:, 2]])
+    graph = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(len(points), len(points)))
+    _, vlabel = connected_components(graph, directed=False)
+    part = vlabel[faces[:, 0]]
+    count = np.bincount(part)
+    # signed volume about each part's centre (vertex mean of its faces), from per-face sums:
+    # sum det(v0 - c, v1 - c, v2 - c) = sum det(v0, v1, v2) - c . sum cross
+    det = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
+    centre = np.stack([np.bincount(part, tri[:, :, k].mean(1)) for k in range(3)], 1) / count[:, None]
+    sum_cross = np.stack([np.bincount(part, cross[:, k]) for k in range(3)], 1)
+    vol = (np.bincount(part, det) - np.einsum("ij,ij->i", centre, sum_cross)) / 6.0
+    area = np.bincount(part, 0.5 * norm)
+    inward = vol < -1e-3 * area ** 1.5
     normals[inward[part]] *= -1.0
     return normals
 
