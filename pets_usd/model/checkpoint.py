@@ -35,14 +35,18 @@ def check_safetensors(path: Path) -> None:
     if not path.is_file():
         raise InputError(path, "checkpoint weights not found")
     with open(path, "rb") as fh:
-        head = fh.read(8)
-        if any(head.startswith(m) for m in _PICKLE_MAGIC):
+        head = fh.read(9)
+        # a safetensors file is its header length (u64, little-endian) then a JSON header; the
+        # length's low byte may be 0x80, so the pickle test comes only after that structure fails
+        n = int.from_bytes(head[:8], "little") if len(head) == 9 else 0
+        structured = head[8:9] == b"{" and 0 < n <= 100_000_000 and n + 8 <= path.stat().st_size
+        if not structured and any(head.startswith(m) for m in _PICKLE_MAGIC):
             raise InputError(path, "is a pickle/torch.save file; only safetensors checkpoints are loaded (pickles can run code)")
-        if len(head) < 8:
+        if len(head) < 9:
             raise InputError(path, "not a safetensors file (too short)")
-        n = int.from_bytes(head, "little")
-        if n <= 0 or n > 100_000_000 or n + 8 > path.stat().st_size:
+        if not structured:
             raise InputError(path, "not a safetensors file (bad header length)")
+        fh.seek(8)
         try:
             json.loads(fh.read(n))
         except (UnicodeDecodeError, json.JSONDecodeError):

@@ -53,6 +53,24 @@ def test_refuses_pickle(tmp_path):
         load_model(tmp_path / "ck.safetensors")
 
 
+def test_safetensors_whose_header_length_starts_like_a_pickle_loads(tmp_path):
+    # a header length of 0x..80 bytes makes the file's first byte 0x80, the pickle protocol
+    # marker: found when a trained checkpoint was refused as a pickle
+    from safetensors.torch import save_file
+
+    from pets_usd.model.checkpoint import check_safetensors, read_tensors
+
+    for pad in range(300):
+        path = tmp_path / "t.safetensors"
+        save_file({"w": torch.zeros(3)}, str(path), metadata={"pad": "x" * pad})
+        if path.read_bytes()[0] == 0x80:
+            break
+    else:
+        pytest.fail("no header length with low byte 0x80 in 300 paddings")
+    check_safetensors(path)
+    assert torch.equal(read_tensors(path)["w"], torch.zeros(3))
+
+
 def test_refuses_shape_mismatch(tmp_path):
     save_model(MotionModel(tiny_config(code_dim=16)), tmp_path / "a")
     save_model(MotionModel(tiny_config(code_dim=24)), tmp_path / "b")
