@@ -65,8 +65,10 @@ class SceneConfig:
 #: scene key of the shape group that holds the meshes that never move (emitting ones excepted)
 STATIC_GROUP = "static_group"
 
-#: Mitsuba ``aov`` integrator channels after RGBA: albedo RGB, shading normal XYZ
+#: Mitsuba ``aov`` integrator channels (after its RGBA): albedo RGB, shading normal XYZ
 AOV_SPEC = "albedo:albedo,nn:sh_normal"
+#: samples per pixel of the AOV pass (anti-aliased edges; the denoiser prefilters what noise is left)
+AOV_SPP = 4
 
 
 def _float_array(mi, a: np.ndarray):
@@ -203,10 +205,10 @@ class StageScene:
         textures = TextureCache()
         surfaces: dict[str, object] = {}
 
-        integrator: dict = {"type": "path", "max_depth": int(config.max_depth)}
-        if config.aovs:
-            integrator = {"type": "aov", "aovs": AOV_SPEC, "integrator": integrator}
-        scene_dict: dict = {"type": "scene", "integrator": integrator}
+        scene_dict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": int(config.max_depth)}}
+        # AOVs come from a pass of their own at a few samples (one intersection each): wrapping the
+        # path tracer in the aov integrator costs far more (measured 2.6x per frame).
+        self._aov_integrator = mi.load_dict({"type": "aov", "aovs": AOV_SPEC}) if config.aovs else None
         shapes: dict = {}
         static: list[str] = []
         self.dynamic: list[RenderMesh] = []
@@ -461,8 +463,11 @@ class StageScene:
     def render_layers(self, seed: int = 0) -> dict[str, np.ndarray]:
         """Render the current time: ``beauty`` RGBA [H, W, 4], and with :attr:`SceneConfig.aovs`
         ``albedo`` [H, W, 3] and ``normal`` [H, W, 3] (world-space shading normals), float32."""
-        img = np.array(self.mi.render(self.scene, seed=int(seed), spp=int(self.config.spp)), dtype=np.float32)
+        mi = self.mi
+        img = np.array(mi.render(self.scene, seed=int(seed), spp=int(self.config.spp)), dtype=np.float32)
         out = {"beauty": img[..., :4]}
-        if self.config.aovs:
-            out["albedo"], out["normal"] = img[..., 4:7], img[..., 7:10]
+        if self._aov_integrator is not None:
+            spp = min(int(self.config.spp), AOV_SPP)
+            aov = np.array(mi.render(self.scene, integrator=self._aov_integrator, seed=int(seed), spp=spp), dtype=np.float32)
+            out["albedo"], out["normal"] = aov[..., -6:-3], aov[..., -3:]
         return out
