@@ -93,14 +93,14 @@ def make_clip(room, template, rng: np.random.Generator, config: ClipConfig = Cli
     n_target = int(round(rng.uniform(*config.seconds) * config.fps))
     start = None
     names = [s.name for s in room.surfaces if s.name != "floor" and s.area > 0.12]
+    surface = room.floor
     if names and rng.random() > config.floor_start:
-        start = planner.random_pose(rng, names[int(rng.integers(len(names)))])
-        surface = room.surface(names[0]) if start is None else None
+        chosen = names[int(rng.integers(len(names)))]  # surfaces may lie one above another (shelf levels)
+        start = planner.random_pose(rng, chosen)
+        surface = room.surface(chosen)
     if start is None:
         start = planner.random_pose(rng, "floor")
         surface = room.floor
-    else:
-        surface = [s for s in room.surfaces if s.name in names and s.contains(start[0])][0] if surface is None else surface
     if start is None:
         raise RuntimeError("no free spot for the cat in this room")
     b = ClipBuilder(rig, rng, surface, start[0], start[1], config.fps)

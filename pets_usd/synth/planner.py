@@ -21,7 +21,7 @@ from pets_usd.synth.surfaces import STAND_PAW_RECT, TURN_BODY_RECT, SurfaceMap, 
 JUMP_UP_RANGE = (0.2, 1.0)  # height gain (metres) a cat jumps up in one go here
 JUMP_DOWN_RANGE = (0.2, 1.25)
 JUMP_REACH = (0.35, 1.1)  # horizontal take-off to landing distance (metres)
-GAIT_ACCEL = {"trot": 3.0, "gallop": 6.0}  # m/s^2 a cat speeds up and corners with (walks and stalks: 2)
+GAIT_ACCEL = {"gallop": 6.0}  # m/s^2 a cat speeds up and corners with (walks, trots and stalks: 2)
 
 
 @dataclass(frozen=True)

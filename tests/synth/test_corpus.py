@@ -92,7 +92,7 @@ def test_cli_help_describes_every_option():
 
 def test_cli_refuses_existing_corpus_and_bad_arguments(tiny):
     r = _cli("synth", "-o", str(tiny), "--scenes", "1", "--clips-per-scene", "1")
-    assert r.returncode == 2
+    assert r.returncode == 3  # bad input: exit 3 (EXIT_INPUT)
     assert "already exists" in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
     r = _cli("synth", "-o", str(tiny / "x"), "--scenes", "0")
     assert r.returncode == 2 and "Traceback" not in r.stderr

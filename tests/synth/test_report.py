@@ -58,10 +58,10 @@ def test_cli_prints_and_plots(corpus, tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     r = subprocess.run([sys.executable, "-m", "pets_usd.cli", "corpus-report", str(corpus), "--plot", str(png)],
                        capture_output=True, text=True)
-    assert r.returncode == 2 and "already exists" in r.stderr
+    assert r.returncode == 3 and "already exists" in r.stderr  # bad input: exit 3 (EXIT_INPUT)
     r = subprocess.run([sys.executable, "-m", "pets_usd.cli", "corpus-report", str(tmp_path / "none")],
                        capture_output=True, text=True)
-    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.returncode == 3 and "Traceback" not in r.stderr
 
 
 def test_back_to_back_jumps_are_two_jumps():
