@@ -97,7 +97,8 @@ def test_ddp_two_processes_equal_single_process(tmp_path):
     script.write_text(DDP_SCRIPT.format(root=str(ROOT)))
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PETS_USD_DEVICE": "cpu"}
     env.pop("WORLD_SIZE", None)
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29533", str(script), str(tmp_path / "ddp")]
+    # --standalone: a c10d rendezvous on a port the OS picks, so no fixed port can collide
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2", str(script), str(tmp_path / "ddp")]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     subprocess.run([sys.executable, str(script), str(tmp_path / "single")], env=env, check=True, timeout=300)
@@ -162,13 +163,13 @@ def test_cli_train_resume_eval_on_real_corpus(tiny_corpus, tmp_path):
 
 def test_cli_bad_inputs_one_line(tmp_path):
     p = _cli("train", "--data", str(tmp_path / "nope"), "-o", str(tmp_path / "r"))
-    assert p.returncode == 2 and "corpus folder not found" in p.stderr and "Traceback" not in p.stderr
+    assert p.returncode == 3 and "corpus folder not found" in p.stderr and "Traceback" not in p.stderr  # bad input: exit 3 (EXIT_INPUT)
     bad = tmp_path / "bad.json"
     bad.write_text('{"model": {"wings": 2}}')
     p = _cli("train", "--data", str(tmp_path), "-o", str(tmp_path / "r"), "--config", str(bad))
-    assert p.returncode == 2 and "wings" in p.stderr and str(bad) in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert p.returncode == 3 and "wings" in p.stderr and str(bad) in p.stderr and len(p.stderr.strip().splitlines()) == 1
     p = _cli("train", "--data", str(tmp_path), "-o", str(tmp_path / "r"), "--resume")
-    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.returncode == 3 and "Traceback" not in p.stderr
 
 
 @pytest.mark.slow
@@ -176,7 +177,7 @@ def test_cli_torchrun_ddp_on_real_corpus(tiny_corpus, tmp_path):
     cfg = tmp_path / "tiny.json"
     cfg.write_text(json.dumps(TINY_JSON))
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PETS_USD_DEVICE": "cpu"}
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29541", "-m", "pets_usd.cli",
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2", "-m", "pets_usd.cli",
            "train", "--data", str(tiny_corpus), "-o", str(tmp_path / "ddp"), "--config", str(cfg), "--quiet"]
     p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-3000:]
