@@ -111,7 +111,7 @@ def test_z_up_centimetre_stage_cat_is_45cm_and_on_the_floor(workdir, tmp_path):
 
 
 @pytest.mark.parametrize("case", ["no_geometry", "inside", "mid_air", "not_quad", "bad_checkpoint", "garbage_scene"])
-def test_bad_input_one_line_exit_2_nothing_written(workdir, tmp_path, case):
+def test_bad_input_one_line_exit_3_nothing_written(workdir, tmp_path, case):
     room = make_room(tmp_path / "room.usda")
     pet = workdir / "cat.usda"
     ckpt = workdir / "ckpt"
@@ -153,7 +153,7 @@ def test_bad_input_one_line_exit_2_nothing_written(workdir, tmp_path, case):
         room.write_bytes(b"PXR-USDC garbage" * 10)
     out = tmp_path / "out" / "shot.usda"
     r = cli("generate", "--scene", room, "--pet", pet, "--start", start, "--checkpoint", ckpt, "-o", out, "--quiet")
-    assert r.returncode == 2, r.stderr
+    assert r.returncode == 3, r.stderr  # bad input: exit 3 (EXIT_INPUT)
     lines = [line for line in r.stderr.splitlines() if not line.startswith("pets-usd: warning")]
     assert len(lines) == 1 and lines[0].startswith("pets-usd generate: error: "), r.stderr
     assert "Traceback" not in r.stderr

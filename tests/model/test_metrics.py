@@ -123,7 +123,7 @@ def test_cli_eval_refuses_pickle_checkpoint_in_one_line(tmp_path):
     (tmp_path / "model.json").write_text("{}")
     proc = subprocess.run([sys.executable, "-m", "pets_usd.cli", "eval", "--checkpoint", str(bad), "--data", str(tmp_path), "-o", str(tmp_path / "r")],
                           capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2
+    assert proc.returncode == 3  # bad input: exit 3 (EXIT_INPUT)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr
     assert str(bad) in lines[0] and "pickle" in lines[0]

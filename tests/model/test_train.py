@@ -152,7 +152,7 @@ def test_cli_train_resume_eval_on_real_corpus(tiny_corpus, tmp_path):
     assert all(torch.equal(a[k], b[k]) for k in a)
     # an existing run is not overwritten
     p = _cli("train", "--data", str(tiny_corpus), "-o", str(run), "--config", str(cfg), "--quiet")
-    assert p.returncode == 2 and "already exists" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert p.returncode == 3 and "already exists" in p.stderr and len(p.stderr.strip().splitlines()) == 1
     rep = tmp_path / "rep"
     p = _cli("eval", "--checkpoint", str(run), "--data", str(tiny_corpus), "--split", "all", "--samples", "3", "-o", str(rep), "--quiet")
     assert p.returncode == 0, p.stderr[-2000:]

@@ -27,13 +27,13 @@ def test_help_describes_every_option():
         assert flag in text
 
 
-def test_missing_and_broken_inputs_exit_2_with_one_line(tmp_path, capsys):
-    assert main(["render", str(tmp_path / "nope.usda"), "-o", str(tmp_path / "o")]) == 2
+def test_missing_and_broken_inputs_exit_3_with_one_line(tmp_path, capsys):
+    assert main(["render", str(tmp_path / "nope.usda"), "-o", str(tmp_path / "o")]) == 3  # bad input: exit 3 (EXIT_INPUT)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "nope.usda: file not found" in err[0]
     bad = tmp_path / "bad.usda"
     bad.write_text("this is not usd")
-    assert main(["render", str(bad), "-o", str(tmp_path / "o")]) == 2
+    assert main(["render", str(bad), "-o", str(tmp_path / "o")]) == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "bad.usda: not a readable USD stage" in err[0] and "Traceback" not in err[0]
 
@@ -44,7 +44,7 @@ def test_bad_option_values_exit_2(tmp_path, capsys):
     assert "unknown output format avi" in capsys.readouterr().err
     assert main(["render", str(path), "-o", str(tmp_path / "o"), "--frames", "5:1"]) == 2
     assert "first <= last" in capsys.readouterr().err
-    assert main(["render", str(path), "-o", str(tmp_path / "o"), "--camera", "/World/Nope", "--quiet"]) == 2
+    assert main(["render", str(path), "-o", str(tmp_path / "o"), "--camera", "/World/Nope", "--quiet"]) == 3  # a stage without that camera: bad input
     assert "no UsdGeom.Camera at /World/Nope" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["render", str(path), "-o", str(tmp_path / "o"), "--res", "big"])
@@ -61,6 +61,6 @@ def test_cli_render_writes_outputs_and_refuses_overwrite(tmp_path, capsys):
     assert (out / "cube.gif").is_file() and (out / "cube_contact.png").is_file()
     assert (out / "textures" / "wood.png").is_file()
     assert "wood" not in path.read_text()  # the texture went to the session layer only
-    assert main(args) == 2
+    assert main(args) == 3
     assert "already exists" in capsys.readouterr().err
     assert main(args + ["--force"]) == 0
