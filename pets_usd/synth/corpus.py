@@ -110,8 +110,10 @@ def _build_scene(job) -> dict:
                           start_pose=clip.motion.root[0])
         write_animation(clip.motion, anim, template.skeleton, CANONICAL, provenance=prov, force=force)
         shot = out / "shots" / f"{name}.usda"
+        # relative paths (../scenes, ../cats, ../anims): the corpus folder moves as a whole and is
+        # byte-identical wherever it is built
         write_shot(shot, scene, asset, {name: anim}, CANONICAL, clip.motion.fps, 0,
-                   clip.motion.num_frames - 1, force=force)
+                   clip.motion.num_frames - 1, force=force, asset_paths="relative")
         labels, counts = np.unique(clip.motion.labels, return_counts=True)
         clips.append({"shot": f"shots/{shot.name}", "frames": clip.motion.num_frames,
                       "labels": {str(k): int(v) for k, v in zip(labels, counts)}})
