@@ -139,7 +139,7 @@ def measure_motion(name: str, root: np.ndarray, so3: np.ndarray, fps: float, tem
     pen, flo = penetration_floating(torch.from_numpy(lowest[ok])) if ok.any() else (float("nan"), float("nan"))
     strided = Motion(fps, root[::FLOATING_FRAME_STRIDE], so3[::FLOATING_FRAME_STRIDE])
     floating = motion_floating_error(strided, template, scene, rng, jump_excluded=False, num_points=FLOATING_SCENE_POINTS)
-    seams, inner = (loco.seam_jumps(root, fps, int(round(seam_period))) if seam_period
+    seams, inner = (loco.seam_jumps(root, fps, seam_period) if seam_period
                     else (np.zeros(0), loco.seam_jumps(root, fps, f + 1)[1]))
     return ClipRecord(name, report, int(stance.sum()), int(near.sum()), f, int(inside.sum()), 100 * floating, 100 * pen,
                       100 * flo, seams, inner, loco.window_paths(root, window_frames))
@@ -249,7 +249,7 @@ def _generate_stage(stage: Path, pet: Path, model, samples: int, seconds: float,
 def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike | None = None, samples: int = 10,
                    seconds: float = 10.0, seed: int = 0, cleanup: bool = True, checkpoint: str | None = None,
                    reference: str | os.PathLike | None = None, reference_split: str = "val", n_boot: int = 2000,
-                   progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+                   starts: int = 1, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run the generator on ``stages`` and measure its motions (raw, and cleaned unless ``cleanup`` is False).
 
     Args:
@@ -261,6 +261,8 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
         reference: a corpus folder whose ground-truth clips are measured for comparison.
         reference_split: its ``"val"`` (held-out rooms), ``"train"`` or ``"all"`` clips.
         n_boot: bootstrap resamples of the intervals.
+        starts: automatic starts per stage: seeds ``seed`` .. ``seed + starts - 1``, ``samples`` each
+            (APD is among the samples of one start).
         progress: called with a short line per finished step (None: silent).
 
     Returns:
@@ -284,8 +286,8 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
     for s in paths:
         if not s.is_file():
             raise InputError(s, "stage not found")
-    if samples < 1 or not seconds > 0:
-        raise InputError(paths[0] if paths else "stages", "need at least one sample and a positive length")
+    if samples < 1 or not seconds > 0 or starts < 1:
+        raise InputError(paths[0] if paths else "stages", "need at least one sample, one start and a positive length")
     model = load_generator_model(checkpoint)
     steps, model_fps = model.cfg.num_steps, float(model.cfg.fps)
     modes = [False, True] if cleanup else [False]
@@ -301,29 +303,32 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
             for si, stage in enumerate(paths):
                 scene = read_scene_geometry(stage)
                 query = SceneQuery(scene, template.skeleton.body_length, float(template.points[:, 1].max()))
-                motions = _generate_stage(stage, pet_path, model, samples, seconds, seed, clean, work)
-                rng = np.random.default_rng([seed, si, 29])
-                recs = []
-                for i, m in enumerate(motions):
-                    period = steps * m.fps / model_fps
-                    recs.append(measure_motion(f"{stage.name}:sample_{i}", m.root, m.so3, m.fps, template, query, scene,
-                                               rng, period, int(round(period))))
-                pairs = [(m.root, m.so3) for m in motions]
-                first = int(round(steps * motions[0].fps / model_fps)) + 1
-                per_stage[str(stage)] = {
-                    "summary": {k: fn(recs) for k, (_, fn) in SCENE_SUMMARY.items()},
-                    "apd_joints_cm": _apd_cm(pairs, template.skeleton, None),
-                    "apd_joints_first_clip_cm": _apd_cm(pairs, template.skeleton, first),
-                    "apd_path_first_clip_cm": _apd_path_cm(pairs, first),
-                }
-                records += recs
-                say(f"{key}: {stage.name}: {len(motions)} samples measured")
+                for j in range(starts):
+                    k_seed = seed + j
+                    motions = _generate_stage(stage, pet_path, model, samples, seconds, k_seed, clean, work)
+                    rng = np.random.default_rng([k_seed, si, 29])
+                    recs = []
+                    for i, m in enumerate(motions):
+                        period = steps * m.fps / model_fps
+                        recs.append(measure_motion(f"{stage.name}:seed_{k_seed}:sample_{i}", m.root, m.so3, m.fps, template,
+                                                   query, scene, rng, period, int(round(period))))
+                    pairs = [(m.root, m.so3) for m in motions]
+                    first = int(round(steps * motions[0].fps / model_fps)) + 1
+                    per_stage[f"{stage}:seed_{k_seed}"] = {
+                        "start": [float(v) for v in motions[0].root[0, :3, 3]],
+                        "summary": {k: fn(recs) for k, (_, fn) in SCENE_SUMMARY.items()},
+                        "apd_joints_cm": _apd_cm(pairs, template.skeleton, None),
+                        "apd_joints_first_clip_cm": _apd_cm(pairs, template.skeleton, first),
+                        "apd_path_first_clip_cm": _apd_path_cm(pairs, first),
+                    }
+                    records += recs
+                    say(f"{key}: {stage.name} seed {k_seed}: {len(motions)} samples measured")
             apd = {k: float(np.mean([s[k] for s in per_stage.values()]))
                    for k in ("apd_joints_cm", "apd_joints_first_clip_cm", "apd_path_first_clip_cm")}
             out[key] = {"summary": summarise_records(records, n_boot, seed), "apd": apd, "per_stage": per_stage,
                         "clips": [r.to_dict() for r in records], "_records": records}
     info = {"stages": [str(p) for p in paths], "pet": str(pet) if pet else "template cat", "samples": samples,
-            "seconds": seconds, "seed": seed, "checkpoint": model_id(model), "leg_height_m": h, "model_fps": model_fps,
+            "seconds": seconds, "seed": seed, "starts": starts, "checkpoint": model_id(model), "leg_height_m": h, "model_fps": model_fps,
             "seam_period_model_frames": steps, "bootstrap": {"resamples": n_boot, "level": 0.95, "seed": seed},
             "definitions": {k: d for k, (d, _) in SCENE_SUMMARY.items()}}
     doc: dict[str, Any] = {"info": info}

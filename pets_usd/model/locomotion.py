@@ -360,12 +360,13 @@ def analyse_motion(root: np.ndarray, so3: np.ndarray, fps: float, skeleton, sole
                             int(moving.sum()), int((moving & stance.any(1)).sum()), runs)
 
 
-def seam_jumps(root: np.ndarray, fps: float, period: int) -> tuple[np.ndarray, np.ndarray]:
+def seam_jumps(root: np.ndarray, fps: float, period: float) -> tuple[np.ndarray, np.ndarray]:
     """Root velocity changes at chained-clip seams and inside clips.
 
     The velocity of step t is ``(x[t+1] - x[t]) * fps``; its change at frame t is
-    ``|v[t] - v[t-1]|`` (m/s per frame). Seams are the frames ``period, 2 period, ...`` where
-    one clip ends and the next begins.
+    ``|v[t] - v[t-1]|`` (m/s per frame). Seams are the frames ``period, 2 period, ...`` (rounded:
+    a motion resampled to another frame rate has a fractional period) where one clip ends and
+    the next begins.
 
     Returns:
         (changes at the seams [S], changes at every other frame [F - 2 - S]).
@@ -380,7 +381,8 @@ def seam_jumps(root: np.ndarray, fps: float, period: int) -> tuple[np.ndarray, n
     v = np.diff(x, axis=0) * fps  # [F-1]
     change = np.linalg.norm(np.diff(v, axis=0), axis=-1)  # change[t-1]: at frame t, t = 1..F-2
     frames = np.arange(1, len(x) - 1)
-    at_seam = (frames % period) == 0
+    seams = np.rint(np.arange(1, len(x) / period + 1) * period).astype(int)  # a motion resampled to another fps
+    at_seam = np.isin(frames, seams)
     return change[at_seam], change[~at_seam]
 
 

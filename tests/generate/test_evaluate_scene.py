@@ -158,4 +158,5 @@ def test_eval_scene_command_end_to_end(room_and_corpus):
     assert main(["eval-scene", str(room), "--samples", "1", "--seconds", "1", "--json", str(out)]) == 3  # exists, no --force
     assert out.read_bytes() == before
     assert main(["eval-scene", str(room), "--samples", "0", "--json", str(d / "x.json")]) == 2
+    assert main(["eval-scene", str(room), "--starts", "0", "--json", str(d / "x.json")]) == 2
     assert not (d / "x.json").exists()

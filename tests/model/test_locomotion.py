@@ -177,3 +177,15 @@ def test_one_planted_moment_is_not_a_step():
     assert len(rep.runs) == 1 and rep.runs[0].glide and rep.runs[0].strides == 0
     # 4 stopped frames give 3 or 4 stance frames (central differences see the stop's two edges)
     assert 2 / (4 * n) <= rep.runs[0].duty <= 4 / (4 * n)
+
+
+def test_seam_jumps_with_a_fractional_period():
+    """64 model steps at 30 fps resampled to 24 fps: seams every 51.2 frames, at 51, 102 and 154."""
+    n = 160
+    v = np.ones(n - 1)
+    for k, seam in enumerate((51, 102, 154)):
+        v[seam:] += 0.1 * (k + 1)  # the step into each seam is faster than the one before it
+    root = np.repeat(np.eye(4)[None], n, 0)
+    root[1:, 0, 3] = np.cumsum(v)
+    seam, inside = L.seam_jumps(root, 1.0, 64 * 24 / 30)
+    assert seam.tolist() == pytest.approx([0.1, 0.2, 0.3]) and np.allclose(inside, 0.0)

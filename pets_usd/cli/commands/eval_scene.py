@@ -19,6 +19,8 @@ def add_parser(sub, name, help_text):
     p.add_argument("--samples", type=int, default=10, metavar="N", help="motions per stage (default 10)")
     p.add_argument("--seconds", type=float, default=10.0, metavar="S", help="length of each motion (default 10)")
     p.add_argument("--seed", type=int, default=0, metavar="K", help="seed of the start spot and the samples (default 0)")
+    p.add_argument("--starts", type=int, default=1, metavar="M", help="automatic starts per stage, seeds K .. K+M-1, "
+                   "N samples each (default 1)")
     p.add_argument("--checkpoint", metavar="CKPT", help="checkpoint folder or .safetensors (default: the shipped one)")
     p.add_argument("--no-contact-cleanup", action="store_true", help="measure the raw model output only")
     p.add_argument("--reference", metavar="CORPUS", help="corpus folder whose ground-truth clips are measured for comparison")
@@ -50,12 +52,15 @@ def run(args) -> int:
         raise cli_error("--samples", args.samples, "at least 1")
     if not args.seconds > 0:
         raise cli_error("--seconds", args.seconds, "a positive length")
+    if args.starts < 1:
+        raise cli_error("--starts", args.starts, "at least 1")
     if args.bootstrap < 1:
         raise cli_error("--bootstrap", args.bootstrap, "at least 1")
     check_writable(Path(args.json_out), args.force)
     say = None if getattr(args, "quiet", False) else (lambda msg: print(msg, file=sys.stderr, flush=True))
     doc = evaluate_scene(args.stages, args.pet, args.samples, args.seconds, args.seed, not args.no_contact_cleanup,
-                         args.checkpoint, args.reference, args.reference_split, args.bootstrap, progress=say)
+                         args.checkpoint, args.reference, args.reference_split, args.bootstrap, args.starts,
+                         progress=say)
     write_json(doc, args.json_out, force=args.force)
     for key in ("raw", "cleaned", "reference"):
         if key in doc:
