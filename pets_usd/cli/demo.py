@@ -23,7 +23,7 @@ class DemoConfig:
         samples: number of generated motions.
         seconds: their length.
         seed: generation seed.
-        width, height, spp: preview render size and quality.
+        width, height, spp: preview render size and quality (denoised, so 8 spp is clean).
         render: render the preview (MP4, GIF, contact sheet).
         checkpoint: None = the shipped checkpoint.
     """
@@ -32,8 +32,8 @@ class DemoConfig:
     samples: int = 3
     seconds: float = 6.0
     seed: int = 0
-    width: int = 320
-    height: int = 240
+    width: int = 640
+    height: int = 360
     spp: int = 8
     render: bool = True
     checkpoint: str | None = None
@@ -83,6 +83,19 @@ def start_near_sofa(room, query, rng: np.random.Generator) -> np.ndarray:
     return best
 
 
+def preview_settings(config: DemoConfig = DemoConfig(), force: bool = False, progress: bool = False, **overrides):
+    """The demo preview's render settings: denoised, a camera that follows the cat (at least 15% of the
+    frame height), MP4 + GIF + contact sheet, the orange tabby coat. ``overrides`` replace fields."""
+    from pets_usd.render.camera import FramingConfig
+    from pets_usd.render.frames import RenderSettings
+
+    base = dict(width=config.width, height=config.height, spp=config.spp, auto_camera=True, denoise=True,
+                framing=FramingConfig(follow=True), formats=("png", "gif", "mp4"), contact_sheet=True, force=force,
+                progress=progress, textures={"/Shot/Cat/Looks/Coat": "orange_tabby"}, name="preview")
+    base.update(overrides)
+    return RenderSettings(**base)
+
+
 def run_demo(out_dir: str | os.PathLike, config: DemoConfig = DemoConfig(), force: bool = False,
              progress: bool = False) -> DemoSummary:
     """Build the sample room and the cat, generate motions near the sofa, render a preview."""
@@ -121,12 +134,9 @@ def run_demo(out_dir: str | os.PathLike, config: DemoConfig = DemoConfig(), forc
             "floating_m": motion_floating_error(motion, template, scene, rng),
         }
     if config.render:
-        from pets_usd.render.frames import RenderSettings, render_stage
+        from pets_usd.render.frames import render_stage
 
-        settings = RenderSettings(width=config.width, height=config.height, spp=config.spp, auto_camera=True,
-                                  formats=("png", "gif", "mp4"), contact_sheet=True, force=force, progress=progress,
-                                  textures={"/Shot/Cat/Looks/Coat": "orange_tabby"}, name="preview")
-        rendered = render_stage(result.shot, out / "render", settings)
+        rendered = render_stage(result.shot, out / "render", preview_settings(config, force, progress))
         summary.files += [p for p in (rendered.mp4, rendered.gif, rendered.contact_sheet) if p]
     summary.seconds = time.perf_counter() - t_start
     return summary

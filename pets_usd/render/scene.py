@@ -342,12 +342,16 @@ class StageScene:
         framing = self.config.framing
         mpu = self.frame.meters_per_unit
         if roots and framing.follow:
-            centres, extent, per_frame = subject_track(self.meshes, roots, self.times)
+            # Track every whole time code of the range (and the rendered ones), so that the camera at a
+            # frame is the same whichever frames are rendered (a contact sheet's or the whole shot's).
+            first, last = min(self.times), max(self.times)
+            track = sorted(set(np.arange(first, last + 0.5, 1.0).tolist()) | set(self.times))
+            centres, extent, per_frame = subject_track(self.meshes, roots, track)
             size = float(np.linalg.norm(extent)) / 2.0
             height = float(np.abs(extent @ np.abs(self.up)))
             cams = follow_path(centres, size, height, front, self.up, aspect, mpu, framing, ray_distance, per_frame)
-            self._follow = {float(t): c for t, c in zip(self.times, cams)}
-            return cams[0]
+            self._follow = {float(t): c for t, c in zip(track, cams)}
+            return self.camera_at(self.times[0])
         if not roots:  # the whole stage: frame its bounds as they are, no extra context
             framing = dataclasses.replace(framing, min_radius_m=0.0)
         cam = frame_path(lo, hi, front, self.up, aspect, mpu, framing, ray_distance, points)

@@ -13,7 +13,6 @@ from pets_usd.synth.rooms import WALL_THICKNESS, RoomConfig, generate_room, writ
 from pets_usd.usd.animation import write_animation
 from pets_usd.usd.asset import write_cat_asset
 from pets_usd.usd.shot import write_shot
-from pets_usd.usd.stage import CANONICAL
 
 #: metres the cat walks over the shot
 WALK_M = 0.8
@@ -51,29 +50,43 @@ def walk(start: np.ndarray, yaw: float, num_frames: int, fps: float = 24.0) -> M
     return Motion(fps, root, so3, ["walk"] * n)
 
 
-def closed_room_cat_shot(folder: Path, num_frames: int = 8, seed: int = 3) -> tuple[Path, Motion]:
-    """room.usda (with a ceiling, no lights) + cat.usda + anim + shot.usda; the cat walks across free floor."""
+def cat_shot_in(scene: Path, folder: Path, num_frames: int = 8) -> tuple[Path, Motion]:
+    """cat.usda + anim + shot.usda in ``folder`` over the scene layer ``scene`` (any up axis and units):
+    the cat walks ``WALK_M`` straight ahead from the floor start (of 64 valid ones, seed 0) with the most
+    free floor ahead of it."""
     from pets_usd.generate.scene_query import SceneQuery
     from pets_usd.usd.scene import read_scene_geometry
+    from pets_usd.usd.stage import StageFrame
 
+    folder.mkdir(parents=True, exist_ok=True)
+    cat = default_cat()
+    geometry = read_scene_geometry(scene)
+    query = SceneQuery(geometry, cat.skeleton.body_length, float(cat.points[:, 1].max()))
+    starts = query.candidate_starts(64, np.random.default_rng(0))
+    floor = float(starts[:, 1].min()) if len(starts) else 0.0
+    best, best_free = None, -1.0
+    for x, y, z, _ in starts:
+        if y > floor + 0.05:  # on furniture
+            continue
+        for yaw in np.radians([0.0, 90.0, 180.0, 270.0]):
+            if not query.check_start(np.array([x, y, z]), float(yaw)).ok:
+                continue
+            free = query.free_distance(np.array([x, y, z]), float(yaw))
+            if free > best_free:
+                best, best_free = (np.array([x, y, z]), float(yaw)), free
+    assert best is not None and best_free > WALK_M + 0.3, "no free floor to walk on"
+    motion = walk(best[0], best[1], num_frames)
+    frame = StageFrame.from_stage(Usd.Stage.Open(str(scene)))
+    asset = write_cat_asset(cat, folder / "cat.usda")
+    anim = write_animation(motion, folder / "anim_walk.usda", cat.skeleton, frame=frame)
+    shot = write_shot(folder / "shot.usda", scene, asset, {"walk": anim}, frame, motion.fps, 0, num_frames - 1)
+    return shot, motion
+
+
+def closed_room_cat_shot(folder: Path, num_frames: int = 8, seed: int = 3) -> tuple[Path, Motion]:
+    """room.usda (with a ceiling, no lights) + cat.usda + anim + shot.usda; the cat walks across free floor."""
     folder.mkdir(parents=True, exist_ok=True)
     room = generate_room(np.random.default_rng(seed), RoomConfig(size_range=(4.0, 4.5), furniture_range=(2, 3), l_shape=0.0))
     scene = write_scene(room, folder / "room.usda")
     add_ceiling(scene, room.size, room.wall_height)
-    cat = default_cat()
-    query = SceneQuery(read_scene_geometry(scene), cat.skeleton.body_length, float(cat.points[:, 1].max()))
-    best, best_free = None, -1.0
-    for x in np.linspace(-1.2, 1.2, 7):
-        for z in np.linspace(-1.2, 1.2, 7):
-            for yaw in np.radians([0.0, 90.0, 180.0, 270.0]):
-                p = np.array([x, 0.0, z])
-                if query.check_start(p, float(yaw)).ok:
-                    free = query.free_distance(p, float(yaw))
-                    if free > best_free:
-                        best, best_free = (p, float(yaw)), free
-    assert best is not None and best_free > WALK_M + 0.3, "no free floor to walk on"
-    motion = walk(best[0], best[1], num_frames)
-    asset = write_cat_asset(cat, folder / "cat.usda")
-    anim = write_animation(motion, folder / "anim_walk.usda", cat.skeleton)
-    shot = write_shot(folder / "shot.usda", scene, asset, {"walk": anim}, CANONICAL, motion.fps, 0, num_frames - 1)
-    return shot, motion
+    return cat_shot_in(scene, folder, num_frames)

@@ -9,7 +9,7 @@ from pxr import Usd, UsdGeom
 from pets_usd.render import RenderSettings, render_stage
 from pets_usd.render.exposure import luminance
 from pets_usd.render.outputs import read_exr_metadata, read_image
-from tests.render.rooms import closed_room_cat_shot
+from tests.render.rooms import cat_shot_in, closed_room_cat_shot
 from tests.render.test_pixels import project_exr_camera
 
 W, H = 96, 72
@@ -61,18 +61,42 @@ def test_closed_room_without_lights_is_lit(room_render):
     assert spread > 0.1, spread
 
 
-def test_the_cat_is_visible_where_it_moves(room_render):
+def assert_cat_moves(shot, res) -> None:
     """Frames 0 and 7 differ around the cat's projected root (where it was and where it went) far more
     than elsewhere (sampling noise and the denoiser only)."""
-    shot, res = room_render
     stage = Usd.Stage.Open(str(shot))
     first, last = (read_image(p)[..., :3] for p in res.png)
     diff = np.abs(last - first).mean(axis=2)
     meta = [read_exr_metadata(p) for p in res.exr]
-    near = _window(meta[0], _root_world(stage, 0.0)) | _window(meta[1], _root_world(stage, 7.0))
+    near = _window(meta[0], _root_world(stage, res.times[0])) | _window(meta[1], _root_world(stage, res.times[1]))
     assert near.sum() >= 20, "the cat's root projects to almost nothing: camera too far"
     assert 0 < near.mean() < 0.5
     # A cat pixel (orange coat, 0.5-0.7) left for the floor (0.3-0.5) changes by 0.1 or more; the moving
     # cat covers at least a third of its windows, so 0.03 there; the rest changes by noise only (< 0.01).
     assert diff[near].mean() > 3.0 * diff[~near].mean(), (diff[near].mean(), diff[~near].mean())
     assert diff[near].mean() > 0.03
+
+
+def test_the_cat_is_visible_where_it_moves(room_render):
+    shot, res = room_render
+    assert_cat_moves(shot, res)
+
+
+def test_real_furnished_room_is_lit(shared_data, tmp_path):
+    """The Van Gogh bedroom (a real interior: sloped ceiling, no lights), imported with ``pets-usd import mesh``."""
+    from pets_usd.cli.main import main
+
+    room = tmp_path / "room.usda"
+    ply = shared_data / "rooms" / "van-gogh-room.mesh.ply"
+    assert main(["import", "mesh", str(ply), "-o", str(room), "--up", "z", "--units", "m"]) == 0
+    shot, _ = cat_shot_in(room, tmp_path / "shot")
+    res = render_stage(shot, tmp_path / "out", RenderSettings(width=W, height=H, spp=8, frames=(0, 7), step=7,
+                                                              auto_camera=True, formats=("png", "exr")))
+    assert res.lighting == "interior"
+    # This room's materials read albedo 0.05 to 0.3 (dark wood floor, blue walls): under the ceiling lights'
+    # irradiance of about pi a raw mean of a fifth of the darkest is 2000 times the old black frame.
+    raw = read_image(res.exr[0])[..., :3]
+    assert raw.mean() > 0.01, raw.mean()
+    y = luminance(read_image(res.png[0])[..., :3])
+    assert np.percentile(y, 98) - np.percentile(y, 2) > 0.1
+    assert_cat_moves(shot, res)
