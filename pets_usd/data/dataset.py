@@ -19,6 +19,7 @@ One sample (``__getitem__``) is a window of T + 1 frames, as torch tensors:
 - ``goal`` float32 [3], ``goal_mask`` float32 [1], ``goal_label`` int64 []: where the window ends
   (start frame) and its last label: the hindsight goal the generator is later asked to reach.
 - ``a_prev`` float32 [J, 3]: joint axis-angle one frame before the window (``a[0]`` when none).
+- ``rest`` float32 [J, 3]: the pet's rest joint positions (its skeleton, for the paw losses).
 - ``hist`` float32 [H, 4, 4] (when ``history_frames``): the H root poses before the window.
 
 With ``body_units`` every length above is divided by the pet's body scale (see
@@ -347,6 +348,7 @@ class ClipDataset:
             "goal_mask": torch.from_numpy(cond["goal_mask"]),
             "goal_label": torch.tensor(cond["goal_label"], dtype=torch.int64),
             "a_prev": torch.from_numpy(np.ascontiguousarray(clip.so3[max(s - 1, 0)], dtype=np.float32)),
+            "rest": torch.from_numpy((self._templates[clip.asset_id].skeleton.rest_positions / cond["body_scale"]).astype(np.float32)),
             "p_bg": torch.from_numpy(np.ascontiguousarray(cond["p_bg"], dtype=np.float32)),
             "p_limb": torch.from_numpy(np.ascontiguousarray(cond["p_limb"], dtype=np.float32)),
             "d_fg": torch.from_numpy(np.ascontiguousarray(cond["d_fg"], dtype=np.float32)),

@@ -23,6 +23,8 @@ LEGACY_VALUES: dict[str, Any] = {
     "conditional_prior": False,
     "articulation_decoded_fraction": 0.0,
     "bg_near_share": 0.0,
+    "paw_weight": 0.0,
+    "skate_weight": 0.0,
 }
 
 
@@ -93,6 +95,13 @@ class ModelConfig:
     # share of P_bg drawn within 0.6 m (x body scale) of the start, where the paws touch (0 = the
     # paper's uniform sampling of the 3 m crop); see pets_usd.data.conditions.sample_background
     bg_near_share: float = 0.5
+    # paws of the articulation through the skeleton's FK (needs "rest" in the batch): L1 on paw
+    # positions relative to the root (in path_scale_m), and the sliding of paws that stand in the
+    # ground truth (world displacement per frame, in cm). Joint-angle L1 alone lets stance paws
+    # slide: measured duty factor 0.11 on ground-truth trajectories against the data's 0.54.
+    paw_weight: float = 1.0
+    skate_weight: float = 1.0
+    stance_speed_m_s: float = 0.1  # a ground-truth paw slower than this (body units) stands
     # ablation switches (paper Table 1)
     use_cdd: bool = True  # False: "w/o floating loss"
     use_dfg: bool = True  # False: "w/o D_fg" (D_fg enters neither encoder nor decoder)

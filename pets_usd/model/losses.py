@@ -71,3 +71,39 @@ def floating_loss(g_gt: Tensor, g_pred: Tensor, p_limb: Tensor, p_bg: Tensor, fr
         c_gt = limb_chamfer(g_gt[:, idx], p_limb, p_bg)
     c_pred = limb_chamfer(g_pred[:, idx], p_limb, p_bg)
     return (c_gt - c_pred).abs().mean(dim=1)
+
+
+def paw_losses(rest: Tensor, parents, paw_joints, a_gt: Tensor, a_pred: Tensor, g_gt: Tensor, g_pred: Tensor,
+               stance_step: float) -> tuple[Tensor, Tensor]:
+    """Paw terms of the articulation through the skeleton's forward kinematics.
+
+    Args:
+        rest: rest joint positions [B, J, 3]; parents: the joint parents; paw_joints: paw ids.
+        a_gt, a_pred: joint axis-angle [B, F, J, 3]; g_gt, g_pred: the root poses each is posed on.
+        stance_step: a ground-truth paw moving less than this per frame (world) stands.
+
+    Returns:
+        (paw position L1 relative to the root [B], mean world displacement per frame of the
+        predicted paws where the ground-truth paw stands [B]; 0 where none stands).
+
+    Example:
+        >>> import torch
+        >>> from pets_usd.core.species.quad import quad_skeleton
+        >>> sk = quad_skeleton(); rest = torch.tensor(sk.rest_positions, dtype=torch.float32)[None]
+        >>> a = torch.zeros(1, 5, 25, 3); g = torch.eye(4).expand(1, 5, 4, 4)
+        >>> pos, slide = paw_losses(rest, sk.parents, sk.paw_joints, a, a, g, g, 0.01)
+        >>> float(pos[0]), float(slide[0])
+        (0.0, 0.0)
+    """
+    from pets_usd.core.kinematics.skinning import forward_kinematics
+
+    ids = list(paw_joints)
+    local_gt = forward_kinematics(rest[:, None], parents, a_gt)[..., ids, :3, 3]  # [B, F, P, 3]
+    local_pred = forward_kinematics(rest[:, None], parents, a_pred)[..., ids, :3, 3]
+    pos = (local_pred - local_gt).abs().flatten(1).mean(dim=1)
+    world_gt = transform_points(g_gt, local_gt)
+    world_pred = transform_points(g_pred, local_pred)
+    stands = ((world_gt[:, 1:] - world_gt[:, :-1]).norm(dim=-1) < stance_step).to(a_gt.dtype)  # [B, F-1, P]
+    step = (world_pred[:, 1:] - world_pred[:, :-1]).norm(dim=-1)
+    slide = (step * stands).flatten(1).sum(dim=1) / stands.flatten(1).sum(dim=1).clamp_min(1.0)
+    return pos, slide

@@ -10,7 +10,7 @@ from torch import Tensor, nn
 from pets_usd.core.geometry.se3 import invert_rigid, rigid_from_9d, rigid_to_9d
 from pets_usd.model.articulation_vae import ArticulationVAE
 from pets_usd.model.config import ModelConfig
-from pets_usd.model.losses import floating_loss, kl_normal_normal, l1
+from pets_usd.model.losses import floating_loss, kl_normal_normal, l1, paw_losses
 from pets_usd.model.trajectory_vae import TrajectoryVAE
 
 IDENTITY_9D = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
@@ -59,6 +59,11 @@ class MotionModel(nn.Module):
         self.register_buffer("dg_mean", torch.tensor(IDENTITY_9D))
         self.register_buffer("dg_std", torch.ones(9))
         self.register_buffer("a_std", torch.ones(J3))
+        from pets_usd.core.species.quad import QUAD_PARENTS, quad_skeleton
+
+        # the quad layout's parents and paws for the paw losses (the rest pose comes with each clip)
+        self._parents = list(QUAD_PARENTS) if cfg.num_joints == len(QUAD_PARENTS) else None
+        self._paw_joints = list(quad_skeleton().paw_joints) if self._parents else []
 
     # ---- statistics ---------------------------------------------------------------------------
     @torch.no_grad()
@@ -178,6 +183,12 @@ class MotionModel(nn.Module):
         kl_a = kl_normal_normal(mu_a, lv_a, torch.zeros_like(mu_a), torch.zeros_like(lv_a))
         loss_a = recon_a + cfg.kl_articulation * kl_a
         a_pred = torch.cat([a_flat[:, :1], a_flat[:, :1] + delta_hat * self.a_std], dim=1).reshape(a.shape)
+        paw = skate = torch.zeros(B, device=g.device)
+        if (cfg.paw_weight > 0 or cfg.skate_weight > 0) and "rest" in batch and self._parents:
+            paw, skate = paw_losses(batch["rest"], self._parents, self._paw_joints, a, a_pred, g, g_art,
+                                    cfg.stance_speed_m_s / cfg.fps)
+            paw, skate = paw / cfg.path_scale_m, skate / 0.01
+            loss_a = loss_a + cfg.paw_weight * paw + cfg.skate_weight * skate
         loss = (loss_g + loss_a).mean()
         return {
             "loss": loss,
@@ -188,6 +199,8 @@ class MotionModel(nn.Module):
             "cdd_prior": cdd_prior.mean(),
             "recon_a": recon_a.mean(),
             "kl_a": kl_a.mean(),
+            "paw": paw.mean(),
+            "skate": skate.mean(),
             "g_pred": g_pred,
             "a_pred": a_pred,
         }

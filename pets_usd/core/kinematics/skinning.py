@@ -27,6 +27,9 @@ from pets_usd.core.geometry.se3 import make_rigid, transform_points
 def forward_kinematics(rest_positions, parents, so3):
     """Joint world transforms (skeleton space) [..., J, 4, 4] from axis-angle ``so3`` [..., J, 3].
 
+    ``rest_positions`` is [J, 3], or batched [..., J, 3] broadcasting against ``so3`` (one
+    skeleton per sample).
+
     Example:
         >>> import numpy as np
         >>> rest = np.array([[0.0, 0, 0], [0, 1, 0]])
@@ -38,7 +41,7 @@ def forward_kinematics(rest_positions, parents, so3):
     rest, _ = as_torch(rest_positions, dtype=so3.dtype)
     parents = [int(p) for p in np.asarray(parents)]
     rot = axis_angle_to_matrix(so3)  # [..., J, 3, 3]
-    local_t = torch.stack([rest[i] - (rest[p] if p >= 0 else 0) for i, p in enumerate(parents)])  # [J, 3]
+    local_t = torch.stack([rest[..., i, :] - (rest[..., p, :] if p >= 0 else 0) for i, p in enumerate(parents)], dim=-2)  # [..., J, 3]
     local = make_rigid(rot, local_t.expand(rot.shape[:-2] + (3,)))
     world: list[torch.Tensor] = []
     for i, p in enumerate(parents):
