@@ -50,3 +50,39 @@ def test_limb_chamfer_matches_direct_definition():
     posed = b["p_limb"][0] @ b["g"][0, 1, :3, :3].T + b["g"][0, 1, :3, 3]
     direct = torch.cdist(posed, b["p_bg"][0]).amin(-1).mean()
     assert torch.allclose(c[0, 1], direct, atol=1e-6)
+
+
+def test_kl_between_normals_matches_closed_form():
+    from pets_usd.model.losses import kl_normal_normal
+
+    # KL(N(1, e^0) || N(0, e^{log 4})) per dim = 0.5 * (log 4 - 0 + (1 + 1) / 4 - 1)
+    mu_q, lv_q = torch.ones(1, 3), torch.zeros(1, 3)
+    mu_p, lv_p = torch.zeros(1, 3), torch.full((1, 3), float(torch.log(torch.tensor(4.0))))
+    expected = 3 * 0.5 * (float(torch.log(torch.tensor(4.0))) + 0.5 - 1.0)
+    assert abs(float(kl_normal_normal(mu_q, lv_q, mu_p, lv_p)[0]) - expected) < 1e-6
+
+
+def test_paw_losses_see_a_sliding_stance_paw_and_a_misplaced_paw():
+    from pets_usd.core.species.quad import quad_skeleton
+    from pets_usd.model.losses import paw_losses
+
+    sk = quad_skeleton()
+    rest = torch.tensor(sk.rest_positions, dtype=torch.float32)[None]
+    F = 10
+    a = torch.zeros(1, F, 25, 3)
+    g_gt = torch.eye(4).repeat(1, F, 1, 1)  # the ground truth stands still: every paw stands
+    pos, slide = paw_losses(rest, sk.parents, sk.paw_joints, a, a, g_gt, g_gt, 0.003)
+    assert float(pos[0]) == 0.0 and float(slide[0]) == 0.0
+    # the same legs on a root gliding 1 cm per frame: each standing paw slides 1 cm per frame
+    g_glide = g_gt.clone()
+    g_glide[0, :, 2, 3] = 0.01 * torch.arange(F)
+    _, slide = paw_losses(rest, sk.parents, sk.paw_joints, a, a, g_gt, g_glide, 0.003)
+    assert abs(float(slide[0]) - 0.01) < 1e-6
+    # where the ground-truth paws move faster than the stance speed, sliding is not counted
+    _, slide = paw_losses(rest, sk.parents, sk.paw_joints, a, a, g_glide, g_glide, 0.003)
+    assert float(slide[0]) == 0.0
+    # a bent shoulder moves the fore paws relative to the root: the position term sees it
+    bent = a.clone()
+    bent[..., sk.names.index("L_shoulder"), 0] = 0.5
+    pos, _ = paw_losses(rest, sk.parents, sk.paw_joints, a, bent, g_gt, g_gt, 0.003)
+    assert float(pos[0]) > 0.001
