@@ -1,5 +1,9 @@
 """The shipped checkpoint on procedural rooms: planted paws on support surfaces, valid layers,
-UsdSkel skinning of the composed shot at every frame."""
+UsdSkel skinning of the composed shot at every frame.
+
+These check the contact clean-up's output, with the clean-up's own planted-paw rule: a cat that
+never moves passes them (a frozen start pose scores 1.000). They are not the motion evidence;
+that is tests/generate/test_motion_raw.py (raw output, an independent contact rule, baselines)."""
 
 from __future__ import annotations
 

@@ -136,3 +136,63 @@ def test_cli_bvh_own_skeleton_and_retarget(tmp_path, capsys):
     # a layer is never overwritten without --force
     assert main(["import", "bvh", str(bvh), "-o", str(own)]) == EXIT_INPUT
     assert main(["import", "bvh", str(bvh), "-o", str(own), "--force", "--up", "z"]) == 0
+
+
+def _leg_lengths(chain_offsets) -> np.ndarray:
+    return np.linalg.norm(np.asarray(chain_offsets, dtype=np.float64), axis=1)
+
+
+def _source_chain(upper: str, lower: str, end: str) -> np.ndarray:
+    """Bone lengths of a fixture leg (metres): the two joints below ``upper`` and the End Site."""
+    from bvh_fixtures import END_SITES, QUAD_BVH
+
+    offsets = {n: o for n, _, o in QUAD_BVH}
+    return _leg_lengths([offsets[lower], offsets[end], END_SITES[end]])
+
+
+@pytest.mark.parametrize("up,units", [("y", "cm"), ("z", "m")])
+def test_retarget_root_travel_and_paw_swing_are_scaled_by_leg_length(tmp_path, up, units):
+    """Not only correlated: the hip centre travels the source's root path times the hind-leg length ratio
+    (retarget_to_quad's documented scale), and each paw swings about its leg's top joint with the
+    source foot's amplitude times that leg's length ratio."""
+    from bvh_fixtures import QUAD_BVH
+
+    from pets_usd.core.axes import up_axis_matrix
+    from pets_usd.core.species.quad import quad_skeleton
+
+    bvh = tmp_path / "walk.bvh"
+    ref = write_quad_bvh(bvh, num_frames=60, up=up, units=units, seed=4)
+    skel = quad_skeleton()
+    names = list(skel.names)
+    motion, _ = retarget_to_quad(parse_bvh(bvh), skel, RetargetConfig(up=up, units=units))
+    pos = motion.joint_positions(skel)
+    c, unit = up_axis_matrix(up)[:3, :3], (0.01 if units == "cm" else 1.0)
+    src_world = (c @ ref["world"][..., None])[..., 0] * unit  # [T, J, 3] canonical metres (the fixture faces +Z)
+    src_feet = (c @ ref["feet"][..., None])[..., 0] * unit
+    src_names = [n for n, _, _ in QUAD_BVH]
+
+    def quad_chain(*joints) -> np.ndarray:
+        return np.linalg.norm(np.diff(skel.rest_positions[[names.index(j) for j in joints]], axis=0), axis=1)
+
+    hind_q, hind_s = quad_chain("L_hip", "L_knee", "L_ankle", "L_foot"), _source_chain("LeftUpLeg", "LeftLeg", "LeftFoot")
+    k_hind = hind_q.sum() / hind_s.sum()
+    # Root travel: exact up to float32 joint data (1e-6 m).
+    hips = pos[:, [names.index("L_hip"), names.index("R_hip")]].mean(1)
+    src_root = src_world[:, src_names.index("Hips")]
+    assert np.ptp(src_root, axis=0).max() > 0.5  # the fixture walks (0.77 m along +Z)
+    np.testing.assert_allclose(hips - hips[0], k_hind * (src_root - src_root[0]), atol=1e-6)
+
+    legs = [("L_hand", "L_shoulder", "L_elbow", "L_wrist", "LeftArm", "LeftForeArm", "LeftHand", 0),
+            ("L_foot", "L_hip", "L_knee", "L_ankle", "LeftUpLeg", "LeftLeg", "LeftFoot", 2)]
+    for paw, top, mid, low, s_top, s_mid, s_low, foot in legs:
+        lq, ls = quad_chain(top, mid, low, paw), _source_chain(s_top, s_mid, s_low)
+        k = lq.sum() / ls.sum()
+        # Each quad bone points where its source bone points, so the paw-from-leg-top vector is
+        # sum_i Lq_i u_i(t) against the source's sum_i Ls_i u_i(t): its peak-to-peak on any axis differs
+        # from k times the source's by at most 2 sum_i |Lq_i - k Ls_i| (derived from the two skeletons:
+        # 4.1 cm for the hind leg, 5.8 cm for the front).
+        bound = 2 * np.abs(lq - k * ls).sum()
+        vq = pos[:, names.index(paw)] - pos[:, names.index(top)]
+        vs = src_feet[:, foot] - src_world[:, src_names.index(s_top)]
+        assert np.ptp(vs[:, 2]) > 2 * bound  # the swing is larger than the bound, so the check has teeth
+        np.testing.assert_array_less(np.abs(np.ptp(vq, axis=0) - k * np.ptp(vs, axis=0)), bound, err_msg=paw)
