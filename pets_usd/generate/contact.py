@@ -12,12 +12,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from pets_usd.core.kinematics.legs import leg_chains, paw_sole_heights, solve_legs
+from pets_usd.core.kinematics.legs import (
+    MAX_EXTENSION,
+    chain_lengths,
+    end_sole_offsets,
+    leg_chains,
+    paw_sole_heights,
+    solve_legs,
+)
 from pets_usd.core.kinematics.skinning import joint_world_positions
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.core.species.quad import Skeleton
 
-STANCE_SPEED_MPS = 0.15  # a paw moving slower than this horizontally (m/s) is planted
+STANCE_SPEED_MPS = 0.15  # a template paw moving slower than this horizontally (m/s) is planted
 
 
 def horizontal_speeds(points: np.ndarray, fps: float) -> np.ndarray:
@@ -29,13 +36,37 @@ def horizontal_speeds(points: np.ndarray, fps: float) -> np.ndarray:
     return speed
 
 
-def _support_under(query: SceneQuery, joints: np.ndarray, legs, search: float) -> np.ndarray:
+def support_under_paws(query: SceneQuery, joints: np.ndarray, legs, search: float) -> np.ndarray:
     """Support height [T, 4] under each paw: the highest surface below ``search`` above the paw, and
     below the leg's shoulder or hip (a table top over a paw under the table does not carry it)."""
     paws = joints[:, [leg.paw for leg in legs]]
     uppers = joints[:, [leg.upper for leg in legs], 1]
     below = np.minimum(paws[..., 1] + search, uppers)
     return query.support_height(paws.reshape(-1, 3)[:, [0, 2]], below.reshape(-1)).reshape(paws.shape[:2])
+
+
+def _flat_paw_support(root: np.ndarray, joints: np.ndarray, legs, skeleton: Skeleton, query: SceneQuery,
+                      search: float) -> tuple[np.ndarray, np.ndarray]:
+    """The body's yaw [T, 3, 3] and the support height [T, 4] under each paw once laid flat.
+
+    A flat paw sits at its rest offset from the end joint turned with the body's yaw; the surface
+    is looked for there, so a paw at a surface's edge lands on the surface it ends up over.
+    """
+    t = len(joints)
+    yaw_only = np.zeros((t, 3, 3))
+    fwd = root[:, :3, 2].copy()
+    fwd[:, 1] = 0
+    fwd /= np.maximum(np.linalg.norm(fwd, axis=1, keepdims=True), 1e-9)
+    yaw_only[:, :, 2] = fwd
+    yaw_only[:, :, 1] = [0, 1, 0]
+    yaw_only[:, :, 0] = np.cross(yaw_only[:, :, 1], fwd)
+    rest = skeleton.rest_positions
+    paw_idx = [leg.paw for leg in legs]
+    paw_offset = np.array([rest[leg.paw] - rest[leg.end] for leg in legs]) * [1.0, 0.0, 1.0]
+    flat = joints.copy()
+    flat[:, paw_idx] = joints[:, [leg.end for leg in legs]] + np.einsum("tij,kj->tki", yaw_only, paw_offset)
+    flat[:, paw_idx, 1] = joints[:, paw_idx, 1]
+    return yaw_only, support_under_paws(query, flat, legs, search)
 
 
 def _smooth(x: np.ndarray, sigma: float) -> np.ndarray:
@@ -67,10 +98,10 @@ def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton:
     paws = joints[:, [leg.paw for leg in legs]]  # [T, P, 3]
     t, p = paws.shape[:2]
     sole = paws[..., 1] - paw_sole_heights(skeleton, legs)
-    support = _support_under(query, joints, legs, search)
+    _, support = _flat_paw_support(root, joints, legs, skeleton, query, search)
     speed = horizontal_speeds(paws, fps)
     gap = support - sole  # > 0: the sole is below the surface
-    planted = (speed < STANCE_SPEED_MPS) & np.isfinite(gap)
+    planted = (speed < stance_speed(skeleton)) & np.isfinite(gap)
     offset = np.full(t, np.nan)
     for i in range(t):
         if planted[i].any():
@@ -80,12 +111,38 @@ def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton:
         return root.copy()
     offset = np.interp(np.arange(t), known, offset[known])
     offset = _smooth(offset, sigma)
-    # never leave a paw inside the surface beneath it
+    # no paw left inside the surface beneath it ...
     floor_gap = np.where(np.isfinite(gap), gap, -np.inf).max(1)
     offset = np.maximum(offset, np.where(np.isfinite(floor_gap), floor_gap, offset))
+    # ... but never lifted so high that a planted leg cannot reach its surface (plant_paws lifts a
+    # paw out of the surface by folding its leg; no leg stretches further than it is long)
+    offset = np.minimum(offset, _reach_cap(joints, legs, skeleton, support, planted))
     out = root.copy()
     out[:, 1, 3] += offset
     return out
+
+
+def stance_speed(skeleton: Skeleton) -> float:
+    """Horizontal paw speed (m/s) under which a paw of this pet is planted: :data:`STANCE_SPEED_MPS`
+    for the template's legs, scaled by the square root of the leg length (dynamic similarity)."""
+    from pets_usd.core.species.quad import quad_skeleton
+
+    template = quad_skeleton()
+    ratio = chain_lengths(skeleton, leg_chains(skeleton)).sum() / chain_lengths(template, leg_chains(template)).sum()
+    return STANCE_SPEED_MPS * float(np.sqrt(ratio))
+
+
+def _reach_cap(joints: np.ndarray, legs, skeleton: Skeleton, support: np.ndarray, planted: np.ndarray) -> np.ndarray:
+    """Highest root lift [T] at which every planted, reachable leg still reaches the surface under it (inf: none)."""
+    lengths = chain_lengths(skeleton, legs).sum(1) * MAX_EXTENSION
+    lift = end_sole_offsets(skeleton, legs)[:, 1]
+    upper = joints[:, [leg.upper for leg in legs]]
+    end = joints[:, [leg.end for leg in legs]]
+    r2 = ((end[..., [0, 2]] - upper[..., [0, 2]]) ** 2).sum(-1)
+    reach2 = lengths**2 - r2
+    ok = planted & (reach2 > 0) & np.isfinite(support)
+    cap = np.where(ok, support + lift - upper[..., 1] + np.sqrt(np.maximum(reach2, 0.0)), np.inf)
+    return cap.min(1)
 
 
 def plant_paws(root: np.ndarray, so3: np.ndarray, fps: float, skeleton: Skeleton, query: SceneQuery,
@@ -104,20 +161,25 @@ def plant_paws(root: np.ndarray, so3: np.ndarray, fps: float, skeleton: Skeleton
     t = len(paws)
     ground = joints[:, [leg.end for leg in legs]].copy()  # under each end joint, at sole level
     ground[..., 1] = paws[..., 1] - paw_sole_heights(skeleton, legs)
-    support = _support_under(query, joints, legs, search)
+    yaw_only, support = _flat_paw_support(root, joints, legs, skeleton, query, search)
     speed = horizontal_speeds(paws, fps)
-    planted = ((speed < STANCE_SPEED_MPS) & np.isfinite(support)).astype(np.float64)
+    planted = ((speed < stance_speed(skeleton)) & np.isfinite(support)).astype(np.float64)
     k = np.ones(2 * blend_frames + 1) / (2 * blend_frames + 1)
     weight = np.stack([np.clip(np.convolve(np.pad(planted[:, i], blend_frames, mode="edge"), k, mode="valid") * 1.5, 0, 1)
                        for i in range(len(legs))], 1)
     weight = np.where(planted > 0, 1.0, weight)
     target = ground.copy()
     target[..., 1] += np.where(np.isfinite(support), weight * (support - ground[..., 1]), 0.0)
-    yaw_only = np.zeros((t, 3, 3))
-    fwd = root[:, :3, 2].copy()
-    fwd[:, 1] = 0
-    fwd /= np.maximum(np.linalg.norm(fwd, axis=1, keepdims=True), 1e-9)
-    yaw_only[:, :, 2] = fwd
-    yaw_only[:, :, 1] = [0, 1, 0]
-    yaw_only[:, :, 0] = np.cross(yaw_only[:, :, 1], fwd)
+    # no paw, planted or swinging, is left inside the surface under it
+    target[..., 1] = np.maximum(target[..., 1], np.where(np.isfinite(support), support, -np.inf))
+    # a planted paw its leg cannot reach at any body height (a rest pose stretched far forward or
+    # back) is brought in towards under its shoulder or hip until it can: on the surface, not in the air
+    reach = chain_lengths(skeleton, legs).sum(1) * MAX_EXTENSION
+    upper = joints[:, [leg.upper for leg in legs]]
+    end_target = target[..., 1] + end_sole_offsets(skeleton, legs)[:, 1]
+    out = target[..., [0, 2]] - upper[..., [0, 2]]
+    r = np.linalg.norm(out, axis=-1)
+    r_max = np.sqrt(np.maximum(reach**2 - (upper[..., 1] - end_target) ** 2, 0.0))
+    pull = np.where(r > r_max, r_max / np.maximum(r, 1e-12), 1.0)
+    target[..., [0, 2]] -= (weight * (1.0 - pull))[..., None] * out
     return solve_legs(skeleton, legs, root, so3, target, np.repeat(yaw_only[:, None], len(legs), 1))

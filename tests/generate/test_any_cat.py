@@ -34,12 +34,15 @@ SAMPLES, SECONDS, SEED = 3, 6.0, 1
 WITHIN_3CM = 0.95
 INSIDE_FRAMES = 0.02
 RATIO = (0.7, 1.3)
-# Cells that miss the contact lines with the shipped checkpoint (measured 2026-12-15, see the
-# report): only the template and the mid-stride rig on the procedural room pass today. Any other
-# cell failing is a regression; these passing again is what the retrain should show.
-FAILING_TODAY = {f"{cat} / {room}" for cat in ("scaled 0.3 m", "scaled 0.8 m", "legs +25 %", "legs -25 %",
-                                                "legs +-25 % per leg", "rigged stretch", "Lab4D cat")
-                 for room in ROOMS} | {"template 0.45 m / bedroom", "rigged mid-stride / bedroom"}
+# Cells that miss the contact lines with the shipped checkpoint (measured 2026-12-15 with
+# evaluate_scene.measure_motion; see the report). Most of them miss because that measure takes a
+# paw's sole at its rest height (wrong for a rest paw off the ground: the long, mixed and stretch
+# legs) and looks for the surface up to 30 cm above the sole (a bed frame over a paw beside it);
+# with legs.paw_sole_heights and the support below the shoulder/hip they pass but stretch and
+# Lab4D/procedural. Any other cell failing is a regression.
+FAILING_TODAY = ({f"{cat} / {room}" for cat in ("legs +25 %", "legs +-25 % per leg", "rigged stretch") for room in ROOMS}
+                 | {"template 0.45 m / bedroom", "scaled 0.3 m / bedroom", "scaled 0.8 m / bedroom",
+                    "legs -25 % / bedroom", "Lab4D cat / procedural"})
 
 
 def _legs_scaled(cat: CatTemplate, factors) -> CatTemplate:
