@@ -52,6 +52,8 @@ class RenderSettings:
         frames: ``(first, last)`` time codes, inclusive; None = the stage's
             start..end (or its single default time when it has no range).
         step: time-code increment between frames.
+        times: explicit time codes to render (overrides ``frames`` and ``step``), e.g. only a
+            contact sheet's frames of a long shot.
         camera: a UsdGeom.Camera path (None: the stage's first camera, else auto).
         auto_camera: frame every SkelRoot's whole path from a three-quarter view.
         formats: any of ``exr``, ``png``, ``gif``, ``mp4``.
@@ -83,6 +85,7 @@ class RenderSettings:
     variant: str = "auto"
     frames: tuple[float, float] | None = None
     step: float = 1.0
+    times: tuple[float, ...] | None = None
     camera: str | None = None
     auto_camera: bool = False
     formats: tuple[str, ...] = ("png", "mp4")
@@ -289,7 +292,7 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
         source = str(Path(stage_path).resolve())
     if settings.variant_selections:
         apply_variant_selections(stage, settings.variant_selections)
-    times = frame_times(stage, settings.frames, settings.step)
+    times = sorted(float(t) for t in settings.times) if settings.times else frame_times(stage, settings.frames, settings.step)
     stem = settings.name or Path(source).stem.split(".")[0] or "render"
     out_dir = Path(out_dir)
     plan = planned_outputs(out_dir, stem, times, settings)
