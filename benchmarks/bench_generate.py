@@ -82,14 +82,15 @@ def _affordance_lines(room, tmp: Path, model, cache: Path, repeats: int) -> None
     """
     from pets_usd.generate.sampling import GenerateConfig, generate
 
-    def run(label: str) -> tuple[float, dict]:
+    def run(label: str) -> tuple[float, dict, float]:
         cfg = GenerateConfig(samples=3, seconds=10.0, seed=0, use_cache=True)
+        c0 = time.process_time()  # this process's CPU seconds: comparable on a shared, loaded machine
         t0 = time.perf_counter()
         res = generate(room, tmp / "cat.usda", tmp / f"aff_{label}" / "shot.usda", cfg, start="-3.5,0,-4.5,90",
                        model=model, force=True)
         hit = res.scene_from_cache and res.plan.from_cache
         assert hit == (label == "cached"), (label, res.scene_from_cache, res.plan.from_cache)
-        return time.perf_counter() - t0, res.timings
+        return time.perf_counter() - t0, res.timings, time.process_time() - c0
 
     runs: dict[str, list] = {"cold": [], "cached": []}
     for _ in range(repeats):
@@ -97,9 +98,9 @@ def _affordance_lines(room, tmp: Path, model, cache: Path, repeats: int) -> None
         runs["cold"].append(run("cold"))
         runs["cached"].append(run("cached"))
     for label, rs in runs.items():
-        total, timings = min(rs, key=lambda r: r[0])
+        total, timings, cpu = min(rs, key=lambda r: r[0])
         parts = ", ".join(f"{k} {v:.3f}s" for k, v in timings.items())
-        print(f"affordances + 3 samples x 10 s, {label:6s}: best total {total:.3f}s of "
+        print(f"affordances + 3 samples x 10 s, {label:6s}: best total {total:.3f}s (CPU {cpu:.3f}s) of "
               f"[{', '.join(f'{r[0]:.3f}' for r in rs)}]; affordances {timings['affordances']:.3f}s; {parts}")
 
 if __name__ == "__main__":

@@ -262,7 +262,7 @@ def _layers(query: SceneQuery, xs: np.ndarray, zs: np.ndarray, top: float):
     gx, gz = np.meshgrid(xs, zs, indexing="ij")
     origins = np.stack([gx.ravel(), np.full(gx.size, top), gz.ravel()], 1)
     dirs = np.tile([0.0, -1.0, 0.0], (len(origins), 1))
-    locs, ray_idx, tri_idx = query.mesh.ray.intersects_location(origins, dirs, multiple_hits=True)
+    locs, ray_idx, tri_idx = query.cast(origins, dirs)
     ny = query.normals[tri_idx, 1] if len(tri_idx) else np.zeros(0)
     y = locs[:, 1] if len(locs) else np.zeros(0)
     order = np.lexsort((-y, ray_idx))

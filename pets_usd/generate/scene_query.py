@@ -1,7 +1,9 @@
 """Support surfaces and clearance in a scene: where a pet can stand.
 
 Ray queries run on trimesh (Embree when ``embreex`` is installed, else its
-rtree-backed intersector).
+rtree-backed intersector). A large scene (more than :data:`TILE_FACES` triangles) is split
+into x/z tiles whose ray structures are built on first use, so a generation that stays in
+part of a big stage builds only the tiles the pet visits.
 """
 
 from __future__ import annotations
@@ -14,6 +16,62 @@ from pets_usd.core.species.quad import CAT_BODY_LENGTH
 from pets_usd.usd.scene import SceneMesh
 
 UP = np.array([0.0, 1.0, 0.0])
+TILE_FACES = 200_000  # above this many triangles, ray structures are built per tile, lazily
+TILE_TARGET = 50_000  # about this many triangles per tile (tiles are at least 1 m square)
+
+
+class _Tiles:
+    """Faces binned into square x/z tiles (a face in every tile its x/z bounds overlap), with a
+    trimesh (and its ray structure) per tile made on first use."""
+
+    def __init__(self, points: np.ndarray, faces: np.ndarray, target: int | None = None, min_size: float = 1.0):
+        import trimesh  # noqa: F401  (imported here so tiles build without a later import cost)
+
+        self.points, self.faces = points, faces
+        tri_xz = points[faces][:, :, [0, 2]]
+        lo, hi = tri_xz.min(1), tri_xz.max(1)
+        self.origin = lo.min(0)
+        extent = np.maximum(hi.max(0) - self.origin, 1e-6)
+        target = TILE_TARGET if target is None else target
+        self.size = max(min_size, float(np.sqrt(extent[0] * extent[1] * target / max(len(faces), 1))))
+        i0 = np.floor((lo - self.origin) / self.size).astype(np.int64)
+        i1 = np.floor((hi - self.origin) / self.size).astype(np.int64)
+        self.shape = i1.max(0) + 1
+        span = i1 - i0 + 1
+        count = span[:, 0] * span[:, 1]
+        face = np.repeat(np.arange(len(faces)), count)
+        local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        tile = (i0[face, 0] + local % span[face, 0]) * self.shape[1] + (i0[face, 1] + local // span[face, 0])
+        order = np.argsort(tile, kind="stable")
+        self.face_ids = face[order]
+        self.ptr = np.searchsorted(tile[order], np.arange(self.shape[0] * self.shape[1] + 1))
+        self._meshes: dict[int, tuple] = {}
+
+    def of(self, xz: np.ndarray) -> np.ndarray:
+        """Tile index [N] of points (x, z) [N, 2]; -1 outside the grid."""
+        i = np.floor((xz - self.origin) / self.size).astype(np.int64)
+        ok = (i >= 0).all(1) & (i < self.shape).all(1)
+        return np.where(ok, i[:, 0] * self.shape[1] + i[:, 1], -1)
+
+    def overlapping(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Tile indices overlapping the x/z box lo..hi [2]."""
+        a = np.clip(np.floor((lo - self.origin) / self.size).astype(np.int64), 0, self.shape - 1)
+        b = np.clip(np.floor((hi - self.origin) / self.size).astype(np.int64), 0, self.shape - 1)
+        gx, gz = np.meshgrid(np.arange(a[0], b[0] + 1), np.arange(a[1], b[1] + 1), indexing="ij")
+        return (gx * self.shape[1] + gz).ravel()
+
+    def mesh(self, t: int):
+        """(trimesh of tile ``t``, its global face ids), or None for an empty tile."""
+        if t not in self._meshes:
+            import trimesh
+
+            ids = self.face_ids[self.ptr[t]:self.ptr[t + 1]]
+            if len(ids) == 0:
+                self._meshes[t] = None
+            else:
+                used, inv = np.unique(self.faces[ids].ravel(), return_inverse=True)
+                self._meshes[t] = (trimesh.Trimesh(self.points[used], inv.reshape(-1, 3), process=False), ids)
+        return self._meshes[t]
 
 
 @dataclass(frozen=True)
@@ -75,14 +133,48 @@ class SceneQuery:
 
         self.scene = scene
         self.mesh = trimesh.Trimesh(scene.points, scene.faces, process=False)
+        self._tiles = _Tiles(scene.points, scene.faces) if len(scene.faces) > TILE_FACES else None
         self.body_length = body_length
         self.height = height
         self.normals = outward_normals(scene.points, scene.faces)  # unit face normals [F, 3]
         self._support = np.flatnonzero(self.normals @ UP > 0.8)
 
-    def _first_hits(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    def cast(self, origins: np.ndarray, directions: np.ndarray, max_distance: float = np.inf):
+        """Every hit of each ray: (locations [H, 3], ray index [H], face index [H]), like trimesh's
+        ``intersects_location(multiple_hits=True)``. Rays that are not vertical look only
+        ``max_distance`` far on a tiled scene (hits further may or may not be reported)."""
+        origins = np.asarray(origins, dtype=np.float64)
+        directions = np.asarray(directions, dtype=np.float64)
+        if self._tiles is None or len(origins) == 0:
+            return self.mesh.ray.intersects_location(origins, directions, multiple_hits=True)
+        tiles = self._tiles
+        vertical = np.abs(directions[:, 1]) > 0.9999
+        jobs: dict[int, list[int]] = {}
+        vt = tiles.of(origins[:, [0, 2]])
+        for r in np.flatnonzero(vertical & (vt >= 0)):
+            jobs.setdefault(int(vt[r]), []).append(int(r))
+        for r in np.flatnonzero(~vertical):
+            reach = max_distance if np.isfinite(max_distance) else 1e9
+            end = origins[r, [0, 2]] + directions[r, [0, 2]] * reach
+            lo, hi = np.minimum(origins[r, [0, 2]], end), np.maximum(origins[r, [0, 2]], end)
+            for t in tiles.overlapping(lo, hi):
+                jobs.setdefault(int(t), []).append(int(r))
+        out_l, out_r, out_f = [np.zeros((0, 3))], [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
+        for t, rays in jobs.items():
+            got = tiles.mesh(t)
+            if got is None:
+                continue
+            mesh, ids = got
+            rays = np.asarray(rays)
+            locs, ri, fi = mesh.ray.intersects_location(origins[rays], directions[rays], multiple_hits=True)
+            out_l.append(locs)
+            out_r.append(rays[ri])
+            out_f.append(ids[fi])
+        return np.concatenate(out_l), np.concatenate(out_r), np.concatenate(out_f)
+
+    def _first_hits(self, origins: np.ndarray, directions: np.ndarray, max_distance: float = np.inf) -> np.ndarray:
         """Distance [N] to the first hit along each ray (inf where none)."""
-        locs, ray_idx, _ = self.mesh.ray.intersects_location(origins, directions, multiple_hits=True)
+        locs, ray_idx, _ = self.cast(origins, directions, max_distance)
         dist = np.full(len(origins), np.inf)
         if len(ray_idx):
             d = np.einsum("ij,ij->i", locs - origins[ray_idx], directions[ray_idx])
@@ -92,7 +184,7 @@ class SceneQuery:
 
     def _inside(self, p: np.ndarray) -> bool:
         """True when an upward ray from ``p`` first meets a face from behind (p is inside a closed object)."""
-        locs, ray_idx, tri_idx = self.mesh.ray.intersects_location(p[None] + UP * 1e-4, UP[None], multiple_hits=True)
+        locs, ray_idx, tri_idx = self.cast(p[None] + UP * 1e-4, UP[None])
         if not len(tri_idx):
             return False
         first = np.argmin(locs[:, 1])
@@ -125,7 +217,7 @@ class SceneQuery:
         mid = np.array([p[0], h + 0.5 * self.height, p[2]])
         dirs = np.stack([fwd, -fwd, side, -side])
         reach = np.array([half, half, 0.08, 0.08])
-        hits = self._first_hits(np.tile(mid, (4, 1)), dirs)
+        hits = self._first_hits(np.tile(mid, (4, 1)), dirs, float(reach.max()))
         if (hits < reach).any():
             return StartCheck(False, h, "too close to an obstacle for the pet's body")
         # Support under the paws: the whole footprint must stand on the same surface.
@@ -141,7 +233,7 @@ class SceneQuery:
         side = np.cross(UP, fwd)
         mid = np.asarray(position, dtype=np.float64) + UP * (0.5 * self.height)
         origins = np.stack([mid, mid + 0.06 * side, mid - 0.06 * side, mid - UP * 0.3 * self.height])
-        hits = self._first_hits(origins, np.tile(fwd, (len(origins), 1)))
+        hits = self._first_hits(origins, np.tile(fwd, (len(origins), 1)), max_distance)
         return float(min(hits.min(), max_distance))
 
     def candidate_starts(self, count: int, rng: np.random.Generator, tries: int = 4000) -> np.ndarray:

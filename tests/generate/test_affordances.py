@@ -153,3 +153,23 @@ def test_affordances_are_cached_with_the_scene(rooms, tmp_path, monkeypatch):
         np.testing.assert_array_equal(getattr(first, name), getattr(second, name))
         np.testing.assert_array_equal(getattr(first, name), getattr(aff, name))
     assert second.config == first.config and other.config != first.config
+
+
+def test_tiled_ray_structure_answers_like_the_whole_mesh(rooms, monkeypatch):
+    """Big scenes cast rays per lazily built tile; forcing tiles on a room gives the same answers."""
+    import pets_usd.generate.scene_query as sq
+
+    room, stage, query, aff = rooms[1]
+    monkeypatch.setattr(sq, "TILE_FACES", 0)
+    monkeypatch.setattr(sq, "TILE_TARGET", 300)  # 1 m tiles: faces of the room span many of them
+    tiled = SceneQuery(query.scene)
+    assert tiled._tiles is not None and tiled._tiles.shape.prod() > 1
+    again = build_affordances(tiled)
+    for name in ("nodes", "node_region", "indptr", "indices", "kind"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(aff, name))
+    rng = np.random.default_rng(1)
+    pts = np.c_[rng.uniform(-1.5, 1.5, 40), np.zeros(40), rng.uniform(-1.5, 1.5, 40)]
+    for p in pts:
+        yaw = float(rng.uniform(-np.pi, np.pi))
+        assert tiled.check_start(p, yaw) == query.check_start(p, yaw)
+        assert tiled.free_distance(p, yaw) == pytest.approx(query.free_distance(p, yaw), abs=1e-9)
