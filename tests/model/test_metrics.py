@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 from pets_usd.model import metrics
@@ -100,6 +101,7 @@ def test_evaluate_report_files_and_ground_truth_reference(tmp_path):
     assert all(v == v for k, v in res.metrics.items() if k not in runs_only)
     assert res.metrics["diversity_l1_cm"] > 0 and res.metrics["apd_path_cm"] > 0
     assert res.reference["penetration_cm"] == 0.0  # synthetic cats walk on the floor
+    torch.manual_seed(0)  # the same weights as the model above
     again = evaluate(MotionModel(tiny_config()), clips, num_samples=3, seed=1)
     paths = write_report(res, tmp_path / "rep")
     assert [p.name for p in paths] == ["metrics.json", "metrics.md", "paths.png", "per_clip.png"]
@@ -111,7 +113,10 @@ def test_evaluate_report_files_and_ground_truth_reference(tmp_path):
 
     with pytest.raises(Exception, match="already exists"):
         write_report(res, tmp_path / "rep")
-    assert isinstance(again.metrics["recon_l1_cm"], float)
+    # fixed seed: the same model and clips give the same figures, exactly (not merely floats)
+    for a, b in ((again.metrics, res.metrics), (again.reference, res.reference)):
+        assert a.keys() == b.keys()
+        np.testing.assert_array_equal([a[k] for k in sorted(a)], [b[k] for k in sorted(b)])  # NaN equals NaN here
 
 
 def test_cli_eval_refuses_pickle_checkpoint_in_one_line(tmp_path):
