@@ -7,7 +7,9 @@ asked not to, once with the default contact clean-up. Each motion is measured wi
 glide, seams) and against its scene:
 
 - **stance within 3 cm**: share of stance (frame, paw) pairs whose sole is within
-  :data:`STANCE_SURFACE_M` of the support surface under it. Stance here is the locomotion
+  :data:`STANCE_SURFACE_M` of the surface it stands on: the top of the closed object it is
+  sunk into, else the highest upward-facing surface below it (the underside of furniture over
+  a paw is never taken for its floor). Stance here is the locomotion
   module's body-relative speed rule alone (no height test, which would make the measure
   circular), with the body speed floored at a slow walk so standing paws count too.
 - **paw inside furniture**: share of frames with a paw joint (the paw's centre, 1.2 cm above
@@ -42,7 +44,6 @@ from pets_usd.core.errors import InputError
 from pets_usd.model import locomotion as loco
 
 STANCE_SURFACE_M = 0.03  # issue 13: stance paws within 3 cm of a surface
-SEARCH_M = 0.3  # support surfaces are looked for this far above a paw (as the clean-up does)
 FLOATING_FRAME_STRIDE = 5  # the paper's floating error on every 5th frame (CPU memory and time)
 FLOATING_SCENE_POINTS = 4096  # background points for it (the model sees 2048)
 
@@ -99,6 +100,36 @@ def _paws_inside(query, points: np.ndarray) -> np.ndarray:
     return out
 
 
+def _support_under(query, points: np.ndarray) -> np.ndarray:
+    """Height [N] of the surface each sole point [N, 3] stands on or is sunk into (nan: none).
+
+    A point inside a closed object (its upward ray first meets a face from behind) is sunk into
+    that face, the object's top; any other point stands on the highest upward-facing surface
+    below it, so the underside of a shelf, bed or table over a paw is never taken for its floor.
+    """
+    up = np.array([0.0, 1.0, 0.0])
+    out = np.full(len(points), np.nan)
+    if not len(points):
+        return out
+    normals = query.mesh.face_normals
+    o = points + up * 1e-4
+    locs, ray, tri = query.mesh.ray.intersects_location(o, np.tile(up, (len(o), 1)), multiple_hits=True)
+    first = np.full(len(o), np.inf)
+    np.minimum.at(first, ray, locs[:, 1])
+    is_first = np.isclose(locs[:, 1], first[ray])
+    sunk = np.zeros(len(o), dtype=bool)
+    sunk[ray[is_first & (normals[tri] @ up > 0.2)]] = True
+    out[sunk] = first[sunk]
+    free = np.flatnonzero(~sunk)
+    if len(free):
+        locs, ray, tri = query.mesh.ray.intersects_location(o[free], np.tile(-up, (len(free), 1)), multiple_hits=True)
+        keep = normals[tri] @ up > 0.2
+        best = np.full(len(free), -np.inf)
+        np.maximum.at(best, ray[keep], locs[keep, 1])
+        out[free] = np.where(np.isfinite(best), best, np.nan)
+    return out
+
+
 def measure_motion(name: str, root: np.ndarray, so3: np.ndarray, fps: float, template, query, scene,
                    rng: np.random.Generator, seam_period: float | None = None, window_frames: int = 64) -> ClipRecord:
     """Measure one motion in its scene.
@@ -126,7 +157,9 @@ def measure_motion(name: str, root: np.ndarray, so3: np.ndarray, fps: float, tem
     f, p = paws.shape[:2]
     sole = paws[..., 1] - sk.rest_positions[paw_idx, 1]
     flat = paws.reshape(-1, 3)
-    support = query.support_height(flat[:, [0, 2]], sole.reshape(-1) + SEARCH_M).reshape(f, p)
+    soles = flat.copy()
+    soles[:, 1] = sole.reshape(-1)
+    support = _support_under(query, soles).reshape(f, p)
     height = sole - support  # nan where no surface is under the paw
     report = loco.analyse_motion(root, so3, fps, sk, sole_heights=height)
     h = report.leg_height

@@ -87,6 +87,14 @@ def test_penetration_is_that_of_the_lowest_paw():
     assert rec.stance_near == 160  # 2 cm off the surface is within 3 cm
 
 
+def test_a_shelf_just_above_the_paws_is_not_their_floor():
+    """A shelf 15-20 cm over the floor above the cat (within the 30 cm the clean-up searches above a paw):
+    its underside faces down, so the paws still stand on the floor, not 15 cm inside the shelf."""
+    shelf = floor_scene(((-0.4, 0.15, -0.4), (0.4, 0.2, 0.4)))
+    rec = measure(shelf, *standing())
+    assert rec.penetration_cm == pytest.approx(0.0, abs=1e-6) and rec.stance_near == 160 and rec.inside_frames == 0
+
+
 def test_paws_inside_a_box_are_inside_furniture():
     inside = floor_scene(((-0.4, 0.0, -0.4), (0.4, 0.5, 0.4)))  # a 50 cm block where the cat stands
     beside = floor_scene(((1.0, 0.0, 1.0), (1.5, 0.5, 1.5)))
