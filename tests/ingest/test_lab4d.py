@@ -21,12 +21,21 @@ CV4 = np.diag([1.0, -1.0, -1.0, 1.0])
 
 @pytest.fixture(scope="module")
 def pikachu():
-    """The real Lab4D cat mesh when ../shared/data is present; None (the template) otherwise."""
-    import os
+    """The real Lab4D cat mesh when ../shared/data is present; None (the template) otherwise.
 
-    shared = Path(os.environ.get("PETS_USD_SHARED_DATA", Path(__file__).resolve().parents[3] / "shared" / "data"))
-    p = shared / "lab4d-cat" / "cat-pikachu-mesh.obj"
-    return p if p.is_file() else None
+    The swap is never quiet: under ``CI`` a missing mesh fails (tests/conftest.py's rule for
+    ../shared), elsewhere it is reported as a warning in the test summary."""
+    import warnings
+
+    from tests.conftest import IN_CI, SHARED_DATA, need_shared
+
+    p = SHARED_DATA / "lab4d-cat" / "cat-pikachu-mesh.obj"
+    if p.is_file():
+        return p
+    if IN_CI:
+        need_shared(p, "the real Lab4D cat mesh")
+    warnings.warn(f"{p} not found: the Lab4D import tests use the template's mesh instead of the real cat", UserWarning)
+    return None
 
 
 def _world_points(fx, points_obj_t: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ import struct
 import subprocess
 import sys
 import termios
+import threading
 
 import pytest
 from safetensors.torch import load_file
@@ -70,6 +71,8 @@ def test_sigkill_then_resume(corpus, tmp_path):
     proc = subprocess.Popen(train(corpus, run, cfg, quiet=False), env=bar_env, stdout=subprocess.DEVNULL, stderr=slave)
     os.close(slave)
     state = run / "state.json"
+    guard = threading.Timer(600, proc.kill)  # a trainer that never draws its bar cannot hang the suite
+    guard.start()
     try:
         step = wait_for_step(master, 11)
         assert proc.poll() is None, (f"training ended (at bar step {step}) before it could be killed; "
@@ -77,6 +80,7 @@ def test_sigkill_then_resume(corpus, tmp_path):
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=60)
     finally:
+        guard.cancel()
         os.close(master)
     saved = json.loads(state.read_text())["step"]
     assert saved >= 10 and saved % 5 == 0  # the last checkpoint is intact and on the interval
