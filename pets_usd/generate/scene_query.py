@@ -149,10 +149,13 @@ class SceneQuery:
             return self.mesh.ray.intersects_location(origins, directions, multiple_hits=True)
         tiles = self._tiles
         vertical = np.abs(directions[:, 1]) > 0.9999
-        jobs: dict[int, list[int]] = {}
+        jobs: dict[int, list] = {}
         vt = tiles.of(origins[:, [0, 2]])
-        for r in np.flatnonzero(vertical & (vt >= 0)):
-            jobs.setdefault(int(vt[r]), []).append(int(r))
+        vr = np.flatnonzero(vertical & (vt >= 0))
+        order = vr[np.argsort(vt[vr], kind="stable")]
+        keys, starts = np.unique(vt[order], return_index=True)
+        for t, rays in zip(keys.tolist(), np.split(order, starts[1:])):
+            jobs[t] = list(rays)
         for r in np.flatnonzero(~vertical):
             reach = max_distance if np.isfinite(max_distance) else 1e9
             end = origins[r, [0, 2]] + directions[r, [0, 2]] * reach
