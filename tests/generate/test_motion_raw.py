@@ -213,7 +213,7 @@ def test_replay_baseline_is_the_nearest_clip_moved_to_the_start(raw, pool):
     assert step(rep.root) == pytest.approx(step(clip.root[: rep.num_frames]), rel=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13: the retrained checkpoint moves (2.5 m per 10 s) and steps in its first clip, but chained raw clips sink a few cm each and stop stepping; see README")
+@pytest.mark.xfail(strict=True, reason="issue 13: the retrained checkpoint moves (2.5 m per 10 s) and steps in its first clip, but chained raw clips stop stepping after the first; see README")
 def test_raw_model_moves_and_beats_both_baselines(raw, pool, template):
     model = [_measure("model", m, scene, query, template) for m, scene, query in raw]
     replays = [_measure("replay", replay(nearest(pool, m)[0], m.root[0], m.num_frames), scene, query, template)
