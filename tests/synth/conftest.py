@@ -71,11 +71,8 @@ def jump_clip(cat, rig):
         b.jump(land, surf2, "jump_down")
         b.idle(0.5)
         keys = b.keys()
-        # like make_clip, keep only sequences that pass the generator's own skinned-mesh check
-        from pets_usd.synth.checks import make_probe
-        from pets_usd.synth.clip import ClipConfig, _check
-
-        if not _check(cat, rig, make_probe(cat, rig.legs, 12, 3), keys, room, ClipConfig(), 30.0):
-            continue
+        # The first room that offers a jump up and back down is used as built: no filter by the
+        # generator's own skinned-mesh check (that would keep only clips that pass it), so the
+        # tests check the jump against the room independently.
         return room, Clip(b.to_motion(keys), keys, _surface_names(room, keys))
     pytest.fail("no room with a checked jump up and back down in 80 seeds")
