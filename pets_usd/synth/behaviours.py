@@ -280,12 +280,12 @@ class ClipBuilder:
         kappa = np.abs(np.gradient(heading, grid))
         kappa = np.convolve(kappa, np.ones(5) / 5, mode="same")
         ramps = np.minimum(np.sqrt(accel * grid), np.sqrt(accel * (length - grid))) + 0.02
-        bend = np.sqrt(accel / np.maximum(kappa, 1e-6))
-        v = np.minimum.reduce([np.full_like(grid, speed), ramps, bend])
+        v = np.minimum.reduce([np.full_like(grid, speed), ramps, np.sqrt(accel / np.maximum(kappa, 1e-6))])
         k = max(1, int(0.15 / ds))
+        # the window's minimum first, so the smoothed speed never exceeds a limit (sharp bends)
+        v = np.lib.stride_tricks.sliding_window_view(np.pad(v, k, mode="edge"), 2 * k + 1).min(-1)
         v = np.convolve(np.pad(v, k, mode="edge"), np.ones(2 * k + 1) / (2 * k + 1), mode="valid")
-        # smoothing raises the speed in the middle of a sharp bend: cap it there again (lateral accel <= accel)
-        v = np.maximum(np.minimum.reduce([v, ramps, bend]), 0.02)
+        v = np.maximum(np.minimum(v, ramps), 0.02)
         tt = np.r_[0.0, np.cumsum(np.diff(grid) / (0.5 * (v[1:] + v[:-1])))]
         n = max(3, int(np.ceil(tt[-1] * self.fps)) + 1)
         s = np.interp(np.linspace(0, tt[-1], n), tt, grid)
