@@ -151,8 +151,9 @@ def build_corpus(out_dir: str | os.PathLike, config: CorpusConfig = CorpusConfig
 
         bar = tqdm(total=len(jobs), desc="synth", unit="room")
     if workers > 1 and len(jobs) > 1:
-        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-        with multiprocessing.get_context(method).Pool(workers) as pool:
+        # spawn, not fork: a process that has already run torch (a test session, an embedding
+        # tool) deadlocks forked workers inside torch's thread pool (seen in the leg IK's FK)
+        with multiprocessing.get_context("spawn").Pool(workers) as pool:
             for r in pool.imap(_build_scene, jobs):
                 results.append(r)
                 if bar:
