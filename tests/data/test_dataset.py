@@ -65,7 +65,12 @@ def test_background_points_near_start_in_start_frame(ds):
     x = ds[0]
     p = x["p_bg"].numpy()
     assert np.linalg.norm(p[:, [0, 2]], axis=1).max() < 3.0 + 2.5  # triangles within 3 m (plus their size)
-    assert (np.abs(p[:, 1]) < 0.06).mean() > 0.2  # much of it is the support plane (the root sits a crouch below it)
+    # the procedural floor is world y = 0, so in the start frame (origin at the root) it lies at
+    # minus the root's height, whether the clip starts on the floor or on a piece of furniture;
+    # the floor is most of a room's area within 3 m (0.06 m: the crouch plus float32 slack)
+    clip, start = ds.window(0)
+    floor = -clip.root[start][1, 3]
+    assert (np.abs(p[:, 1] - floor) < 0.06).mean() > 0.2
     limb = x["p_limb"].numpy()
     assert limb[:, 1].max() < 0.2  # legs and paws of the rest mesh
 
