@@ -20,14 +20,6 @@ from tests.model.conftest import synthetic_clip, tiny_config
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 def _weights(run: Path):
     return load_model(run / "model.safetensors").state_dict()
 
