@@ -87,6 +87,8 @@ def _short(default):
 def value(obj) -> str:
     """`` = repr`` for short plain constants and ``Literal`` types ('' for anything machine-dependent)."""
     if isinstance(obj, (bool, int, float, str, tuple)) or type(obj).__module__ == "typing":
+        if isinstance(obj, float) and not isinstance(obj, bool):
+            obj = float(obj)  # a numpy scalar's repr depends on numpy's print options
         text = repr(obj).replace("typing.", "")
         return f" = {text}" if len(text) <= 100 and " at 0x" not in text else ""
     return ""
