@@ -24,7 +24,7 @@ def run(args) -> int:
 
     if args.plot:
         check_writable(args.plot, args.force)
-    stats = corpus_stats(args.corpus, progress=not args.no_progress)
+    stats = corpus_stats(args.corpus, progress=args.progress and not args.no_progress)
     print(stats.text())
     if args.plot:
         print(f"wrote {stats.plot(args.plot, force=args.force)}")

@@ -42,6 +42,6 @@ def run(args) -> int:
                            keyframe_step=args.keyframe_step, steps_coarse=args.steps, steps_fine=args.steps,
                            fit_bone_lengths=args.bone_lengths, seed=args.seed)
         path, result = fit_frames(args.frames, args.output, args.asset, config, up=args.up, units=args.units,
-                                  force=args.force, progress=True, scale=args.scale)
+                                  force=args.force, progress=args.progress, scale=args.scale)
     print(f"wrote {path} ({result.motion.num_frames} frames, mean Chamfer {result.chamfer.mean() * 1000:.1f} mm)")
     return 0

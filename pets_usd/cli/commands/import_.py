@@ -65,7 +65,7 @@ def run(args) -> int:
         with flags_for():
             config = Lab4DImportConfig(fps=args.fps, body_length=args.body_length, world_scale=args.world_scale,
                                        object_axes=args.object_axes, world_axes=args.world_axes, skinning=args.skinning)
-            paths = import_lab4d(args.export_dir, args.output, config, force=args.force, progress=True)
+            paths = import_lab4d(args.export_dir, args.output, config, force=args.force, progress=args.progress)
         for name, path in paths.items():
             print(f"wrote {path} ({name})")
         return 0

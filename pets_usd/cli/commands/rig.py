@@ -32,7 +32,7 @@ def run(args) -> int:
     with flags_for():
         config = RigConfig(up=args.up, forward=args.forward, units=args.units, body_length=args.body_length,
                            resolution=args.resolution, skinning=args.skinning)
-        path, result = rig_mesh(args.mesh, args.output, config, force=args.force, progress=True)
+        path, result = rig_mesh(args.mesh, args.output, config, force=args.force, progress=args.progress)
     for note in result.notes:
         print(f"note: {note}")
     tpl = result.template

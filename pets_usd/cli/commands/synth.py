@@ -43,7 +43,7 @@ def run(args) -> int:
     with flags_for(FLAGS):
         config = CorpusConfig(args.scenes, args.clips_per_scene, args.seed,
                               clip=ClipConfig(fps=args.fps, seconds=(args.min_seconds, args.max_seconds)))
-    manifest = build_corpus(args.output, config, workers=args.workers, force=args.force, progress=not args.no_progress)
+    manifest = build_corpus(args.output, config, workers=args.workers, force=args.force, progress=args.progress and not args.no_progress)
     n = sum(len(s["clips"]) for s in manifest["scenes"])
     print(f"wrote {args.output}: {len(manifest['scenes'])} rooms, {n} clips")
     return 0
