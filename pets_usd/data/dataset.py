@@ -336,7 +336,8 @@ class ClipDataset:
         labels = clip.labels[s : s + T + 1]
         cfg = ConditionConfig(self.config.n_bg, self.config.n_limb, self.config.radius, self.config.body_units, H,
                               self.config.near_share)
-        cond = build_conditions(scene, root[0], self._templates[clip.asset_id], cfg, rng, past=past,
+        template = self._templates[clip.asset_id]
+        cond = build_conditions(scene, root[0], template, cfg, rng, past=past,
                                 goal=root[-1][:3, 3], goal_label=int(labels[-1]))
         g = to_body_units(invert_rigid(cond["start_frame"])[None] @ root, cond["body_scale"])
         dg = rigid_to_9d(invert_rigid(g[:-1]) @ g[1:])
@@ -348,7 +349,7 @@ class ClipDataset:
             "goal_mask": torch.from_numpy(cond["goal_mask"]),
             "goal_label": torch.tensor(cond["goal_label"], dtype=torch.int64),
             "a_prev": torch.from_numpy(np.ascontiguousarray(clip.so3[max(s - 1, 0)], dtype=np.float32)),
-            "rest": torch.from_numpy((self._templates[clip.asset_id].skeleton.rest_positions / cond["body_scale"]).astype(np.float32)),
+            "rest": torch.from_numpy((template.skeleton.rest_positions / cond["body_scale"]).astype(np.float32)),
             "p_bg": torch.from_numpy(np.ascontiguousarray(cond["p_bg"], dtype=np.float32)),
             "p_limb": torch.from_numpy(np.ascontiguousarray(cond["p_limb"], dtype=np.float32)),
             "d_fg": torch.from_numpy(np.ascontiguousarray(cond["d_fg"], dtype=np.float32)),
