@@ -24,6 +24,10 @@ def add_parser(sub, name, help_text):
     p.add_argument("--fps", type=float, default=30.0, help="frames per second of the clips (default 30)")
     p.add_argument("--min-seconds", type=float, default=6.0, help="shortest clip, seconds (default 6)")
     p.add_argument("--max-seconds", type=float, default=10.0, help="longest clip, seconds (default 10)")
+    p.add_argument("--asset", action="append", default=None, metavar="PATH",
+                   help="a real furniture mesh (.glb/.gltf/.obj/.ply) to place in some rooms; repeatable "
+                   "(default: ../shared/data/rooms/SheenChair.glb where present)")
+    p.add_argument("--no-assets", action="store_true", help="procedural furniture only")
     add_force(p, "overwrite an existing corpus in the folder")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
@@ -36,12 +40,19 @@ FLAGS = {"seconds": "--min-seconds/--max-seconds"}
 def run(args) -> int:
     from pets_usd.cli.arguments import cli_error, flags_for
     from pets_usd.synth.clip import ClipConfig
+    from pets_usd.synth.assets import default_asset_paths, load_asset
     from pets_usd.synth.corpus import CorpusConfig, build_corpus
+    from pets_usd.synth.rooms import RoomConfig
 
     if args.workers < 1:
         raise cli_error("--workers", args.workers, "at least 1")
+    if args.no_assets and args.asset:
+        raise cli_error("--no-assets", True, "not with --asset")
+    assets = () if args.no_assets else tuple(args.asset) if args.asset else default_asset_paths()
+    for path in assets:
+        load_asset(path)  # a bad asset is refused (naming the file) before any room is built
     with flags_for(FLAGS):
-        config = CorpusConfig(args.scenes, args.clips_per_scene, args.seed,
+        config = CorpusConfig(args.scenes, args.clips_per_scene, args.seed, room=RoomConfig(assets=assets),
                               clip=ClipConfig(fps=args.fps, seconds=(args.min_seconds, args.max_seconds)))
     manifest = build_corpus(args.output, config, workers=args.workers, force=args.force, progress=args.progress and not args.no_progress)
     n = sum(len(s["clips"]) for s in manifest["scenes"])
