@@ -18,7 +18,8 @@ glide, seams) and against its scene:
 - **floating** (the paper's Chamfer(G_t P_limb, P_bg), :func:`pets_usd.generate.scene_metrics.motion_floating_error`),
   **penetration / paw floating** of the lowest paw (:func:`pets_usd.model.metrics.penetration_floating`),
   **APD** among the samples of a stage (:func:`pets_usd.model.metrics.apd`).
-- **seams**: root velocity change at each chained-clip seam (every ``num_steps`` model frames)
+- **seams**: root velocity change at each chained-clip seam (every
+  :func:`~pets_usd.generate.sampling.chain_stride` model frames)
   against the 95th percentile of the frame-to-frame change inside clips.
 
 With a reference corpus the same measures of its ground-truth clips (a
@@ -322,7 +323,10 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
     if samples < 1 or not seconds > 0 or starts < 1:
         raise InputError(paths[0] if paths else "stages", "need at least one sample, one start and a positive length")
     model = load_generator_model(checkpoint)
+    from pets_usd.generate.sampling import chain_stride
+
     steps, model_fps = model.cfg.num_steps, float(model.cfg.fps)
+    stride = chain_stride(model.cfg)
     modes = [False, True] if cleanup else [False]
     out: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="pets_eval_scene_") as tmp:
@@ -342,9 +346,9 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
                     rng = np.random.default_rng([k_seed, si, 29])
                     recs = []
                     for i, m in enumerate(motions):
-                        period = steps * m.fps / model_fps
+                        period = stride * m.fps / model_fps
                         recs.append(measure_motion(f"{stage.name}:seed_{k_seed}:sample_{i}", m.root, m.so3, m.fps, template,
-                                                   query, scene, rng, period, int(round(period))))
+                                                   query, scene, rng, period, int(round(steps * m.fps / model_fps))))
                     pairs = [(m.root, m.so3) for m in motions]
                     first = int(round(steps * motions[0].fps / model_fps)) + 1
                     per_stage[f"{stage}:seed_{k_seed}"] = {
@@ -362,7 +366,7 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
                         "clips": [r.to_dict() for r in records], "_records": records}
     info = {"stages": [str(p) for p in paths], "pet": str(pet) if pet else "template cat", "samples": samples,
             "seconds": seconds, "seed": seed, "starts": starts, "checkpoint": model_id(model), "leg_height_m": h, "model_fps": model_fps,
-            "seam_period_model_frames": steps, "bootstrap": {"resamples": n_boot, "level": 0.95, "seed": seed},
+            "seam_period_model_frames": stride, "bootstrap": {"resamples": n_boot, "level": 0.95, "seed": seed},
             "definitions": {k: d for k, (d, _) in SCENE_SUMMARY.items()}}
     doc: dict[str, Any] = {"info": info}
     if reference is not None:

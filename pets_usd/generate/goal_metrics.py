@@ -178,7 +178,9 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tu
     query = SceneQuery(mesh, sk.body_length, float(template.points[:, 1].max()))
     aff = build_affordances(query, body_scale=sk.body_scale)
     rng = np.random.default_rng([seed, 0x676F616C])
-    clip_s = model.cfg.num_steps / model.cfg.fps
+    from pets_usd.generate.sampling import chain_stride
+
+    clip_s = chain_stride(model.cfg) / model.cfg.fps
     outcomes = []
     starts = query.candidate_starts(max(4, goals // 5), rng)
     for k in range(goals):

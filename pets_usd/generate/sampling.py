@@ -42,6 +42,7 @@ class GenerateConfig:
         asset_paths: how the shot writes its references: ``"auto"`` (relative under the shot's
             folder, absolute elsewhere), ``"relative"`` or ``"absolute"``
             (:func:`pets_usd.usd.shot.shot_asset_path`).
+        clip_stride: model frames each chained clip adds (:func:`chain_stride`; None: 3/4 of T).
     """
 
     samples: int = 3
@@ -52,6 +53,7 @@ class GenerateConfig:
     use_cache: bool = True
     contact_cleanup: bool = True
     asset_paths: str = "auto"
+    clip_stride: int | None = None
 
 
 @dataclass
@@ -65,6 +67,27 @@ class GenerateResult:
     timings: dict[str, float] = field(default_factory=dict)
     scene_from_cache: bool = False
     plan: object = None  # pets_usd.generate.goals.ShotPlan: affordances, resolved goals, the planner's log
+
+
+#: Share of a decoded clip kept before the next clip starts. The decoder's last frames step worse
+#: than the rest: chaining whole 64-step clips of the session-3 checkpoint gave 45 % planted paws
+#: while moving (6 x 10 s, procedural room, no goals), keeping 48 steps 96 % and 32 steps 89 %.
+CHAIN_KEEP = 0.75
+
+
+def chain_stride(model_cfg, stride: int | None = None) -> int:
+    """Model frames each chained clip adds: ``stride``, else ``CHAIN_KEEP`` of the model's T (1..T).
+
+    Example:
+        >>> from pets_usd.model.config import ModelConfig
+        >>> chain_stride(ModelConfig(num_steps=64)), chain_stride(ModelConfig(num_steps=64), 64)
+        (48, 64)
+    """
+    steps = int(model_cfg.num_steps)
+    keep = int(round(CHAIN_KEEP * steps)) if stride is None else int(stride)
+    if not 1 <= keep <= steps:
+        raise PetsError(f"clip stride {keep}: expected 1..{steps} model frames")
+    return keep
 
 
 def model_id(model) -> str:
@@ -116,11 +139,13 @@ def _format_stage_point(p_canonical: np.ndarray, frame: StageFrame) -> str:
 
 
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
-                   progress: bool = False, timings: dict | None = None, query=None, goals=None) -> list[Motion]:
+                   progress: bool = False, timings: dict | None = None, query=None, goals=None,
+                   stride: int | None = None) -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
     Each clip after the first is conditioned on the motion so far (the model's root history and
     the articulation's last step, where the checkpoint uses them), so seams do not stop and start.
+    Only the first ``stride`` steps of each decoded clip are kept (:func:`chain_stride`).
 
     Args:
         model: a :class:`pets_usd.model.MotionModel`.
@@ -135,6 +160,8 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         goals: ``goals(sample, clip, pose) -> None | goal | (goal, behaviour id)``: the canonical
             world position [3] the clip starting at root ``pose`` [4, 4] should reach (and the
             behaviour id of :data:`pets_usd.core.motion.BEHAVIOURS` wanted there); None = no goal.
+        stride: model frames each clip adds before the next one starts from its last kept frame
+            (:func:`chain_stride`; None: the default share of the model's T).
     """
     from pets_usd.generate.contact import ground_root_heights, plant_paws
 
@@ -147,7 +174,8 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
 
     cfg = model.cfg
     steps = cfg.num_steps
-    clips = max(1, int(np.ceil((num_frames - 1) / steps)))
+    keep = chain_stride(cfg, stride)
+    clips = max(1, int(np.ceil((num_frames - 1) / keep)))
     cond_cfg = ConditionConfig(n_bg=cfg.num_bg_points, n_limb=cfg.num_limb_points, body_units=cfg.body_units,
                                history_frames=cfg.history_frames, near_share=cfg.bg_near_share)
     keys = ["p_bg", "p_limb", "d_fg", "g0"] + (["hist"] if cfg.history_frames else []) + (["goal", "goal_mask"] if cfg.use_goal else [])
@@ -180,6 +208,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             g, a = model.sample(inputs, 1, gen)
             timings["sampling"] += t1 - t0
             timings["model"] += time.perf_counter() - t1
+            g, a = g[:, : keep + 1], a[:, : keep + 1]
             local = from_body_units(g[0].double().numpy(), cond["body_scale"])
             world = np.stack([_orthonormal(m) for m in cond["start_frame"] @ local])
             art = a[0].double().numpy()
@@ -323,11 +352,12 @@ def generate(
     from pets_usd.usd.scene_cache import stage_key
 
     plan = plan_shot(stage, str(scene), query, template.skeleton, start_pose, direction, frame,
-                     model.cfg.num_steps / model.cfg.fps, config.seed, wander,
+                     chain_stride(model.cfg, config.clip_stride) / model.cfg.fps, config.seed, wander,
                      stage_key(stage, config.time, ()) if config.use_cache else None, config.time)
     timings["affordances"] = time.perf_counter() - t0
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
-                             progress, timings, query if config.contact_cleanup else None, goals=plan.planner)
+                             progress, timings, query if config.contact_cleanup else None, goals=plan.planner,
+                             stride=config.clip_stride)
     motions = [resample(m, fps_scene) for m in motions]
 
     t0 = time.perf_counter()
