@@ -219,10 +219,12 @@ def read_cat_asset(path_or_stage, root_path: str | None = None) -> CatTemplate:
     normals = np.asarray(normals_attr, dtype=np.float32) if normals_attr is not None and len(normals_attr) == len(points) else vertex_normals(points, faces).astype(np.float32)
     st = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("st")
     uvs = np.asarray(st.Get(), dtype=np.float32) if st and st.HasValue() and len(st.Get()) == len(points) else np.zeros((len(points), 2), np.float32)
-    ji = query.GetJointIndicesPrimvar().Get()
-    jw = query.GetJointWeightsPrimvar().Get()
+    # a mesh without joint influences has no such primvars; Get() on a missing one raises RuntimeError
+    ji_pv, jw_pv = query.GetJointIndicesPrimvar(), query.GetJointWeightsPrimvar()
+    ji = ji_pv.Get() if ji_pv and ji_pv.HasValue() else None
+    jw = jw_pv.Get() if jw_pv and jw_pv.HasValue() else None
     k = query.GetNumInfluencesPerComponent()
-    if ji is None or jw is None or len(ji) != len(points) * k:
+    if ji is None or jw is None or k < 1 or len(ji) != len(points) * k or len(jw) != len(ji):
         raise InputError(source, f"{mesh.GetPath()}: needs vertex-interpolated jointIndices/jointWeights")
     idx = np.asarray(ji, dtype=np.int32).reshape(-1, k)
     w = np.asarray(jw, dtype=np.float32).reshape(-1, k)

@@ -102,13 +102,7 @@ def test_generate_scene(corpus, tmp_path, name):
     assert_nothing_written(tmp_path / "o")
 
 
-# A real defect this corpus found: read_cat_asset calls Get() on the missing jointIndices primvar and
-# UsdSkel raises RuntimeError (pets_usd/usd/asset.py), which the CLI reports as an internal error.
-NO_WEIGHTS_DEFECT = pytest.mark.xfail(strict=True, reason="read_cat_asset: RuntimeError 'Accessed invalid attribute as a "
-                                      "primvar' on a mesh without joint influences, not an InputError")
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=NO_WEIGHTS_DEFECT) if n == "no_weights" else n for n in sorted(PET_REASONS)]
+@pytest.mark.parametrize("name", sorted(PET_REASONS)
                          + [f"scene:{n}" for n in sorted(PET_FROM_SCENES)])
 def test_generate_pet(corpus, tmp_path, name):
     stages, _, _, pets = corpus
