@@ -72,6 +72,10 @@ class DataConfig:
         body_units: lengths in units of the pet's body scale (see pets_usd.data.conditions).
         history_frames: root poses before each window given as its history (0 = none).
         near_share: share of P_bg drawn near the start (see pets_usd.data.conditions).
+        start_height_noise_m: with augmentation, s.d. of a vertical offset (metres x body scale)
+            of the window's start and history that eases back to the ground truth over
+            ``start_height_ramp_frames`` (:func:`pets_usd.data.augment.start_height_offset`);
+            0 = none.
     """
 
     T: int = 64
@@ -87,6 +91,8 @@ class DataConfig:
     body_units: bool = False
     history_frames: int = 0
     near_share: float = 0.0
+    start_height_noise_m: float = 0.0
+    start_height_ramp_frames: int = 16
 
 
 @dataclass
@@ -333,6 +339,11 @@ class ClipDataset:
             root, pts = apply_to_world(transform, root, scene.points)
             scene = SceneMesh(pts, scene.faces)
         past, root = root[: s - h0], root[s - h0 :]
+        if augment and self.config.start_height_noise_m > 0:
+            from pets_usd.data.augment import start_height_offset
+
+            offset = rng.normal(0.0, self.config.start_height_noise_m) * self._templates[clip.asset_id].skeleton.body_scale
+            past, root = start_height_offset(past, root, offset, self.config.start_height_ramp_frames)
         labels = clip.labels[s : s + T + 1]
         cfg = ConditionConfig(self.config.n_bg, self.config.n_limb, self.config.radius, self.config.body_units, H,
                               self.config.near_share)

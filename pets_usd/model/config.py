@@ -25,6 +25,7 @@ LEGACY_VALUES: dict[str, Any] = {
     "bg_near_share": 0.0,
     "paw_weight": 0.0,
     "skate_weight": 0.0,
+    "start_height_noise_m": 0.0,
 }
 
 
@@ -102,6 +103,13 @@ class ModelConfig:
     paw_weight: float = 1.0
     skate_weight: float = 1.0
     stance_speed_m_s: float = 0.1  # a ground-truth paw slower than this (body units) stands
+    # chained clips start where the last one ended, so a sampled clip may start off its surface;
+    # in training a share of windows starts (with its history) this far off (s.d., metres x body
+    # scale) and eases back onto the ground truth over start_height_ramp_frames, so the model learns
+    # to return to the surface instead of carrying the error on (raw chained root height drifted
+    # 2 cm down over 10 s before; see pets_usd.data.augment.start_height_offset)
+    start_height_noise_m: float = 0.02
+    start_height_ramp_frames: int = 16
     # ablation switches (paper Table 1)
     use_cdd: bool = True  # False: "w/o floating loss"
     use_dfg: bool = True  # False: "w/o D_fg" (D_fg enters neither encoder nor decoder)
@@ -157,6 +165,8 @@ class ModelConfig:
             raise ValueError("time_dim must be even")
         if self.history_frames < 0:
             raise ValueError("history_frames must be >= 0")
+        if self.start_height_noise_m < 0 or self.start_height_ramp_frames < 1:
+            raise ValueError("start_height_noise_m must be >= 0 and start_height_ramp_frames >= 1")
         for name in ("goal_dropout", "articulation_decoded_fraction", "bg_near_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1]")

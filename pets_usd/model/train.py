@@ -429,7 +429,9 @@ def open_clip_dataset(folder: str | os.PathLike, model_cfg: ModelConfig, split: 
                 cache_dir=os.environ.get("PETS_USD_CACHE") or None, body_units=model_cfg.body_units,
                 history_frames=model_cfg.history_frames, near_share=model_cfg.bg_near_share)
     if training:
-        train_set = ClipDataset(folder, DataConfig(**base, augment=True), split="train", progress=progress)
+        noise = dict(start_height_noise_m=model_cfg.start_height_noise_m,
+                     start_height_ramp_frames=model_cfg.start_height_ramp_frames)
+        train_set = ClipDataset(folder, DataConfig(**base, **noise, augment=True), split="train", progress=progress)
         val_set = ClipDataset(folder, DataConfig(**base, augment=False), split="val")
         return train_set, (val_set if len(val_set) else None)
     return ClipDataset(folder, DataConfig(**base, augment=False), split=split, progress=progress), None

@@ -26,7 +26,8 @@ class ClipConfig:
 
     Args:
         fps: frames per second (1 to 240).
-        seconds: range of clip durations, (shortest, longest) with 0 < shortest <= longest <= 120.
+        seconds: range of clip durations, (shortest, longest) with 0 < shortest <= longest <= 120; a
+            clip whose last behaviour ends in a jump runs on to the landing (:func:`_cut`).
         floor_start: probability that a clip starts on the floor.
         contact_tol: metres a stance paw may be off its surface (checked on the probe).
         penetration_tol: metres any probed vertex may reach into furniture, walls or floor.
@@ -129,9 +130,28 @@ def make_clip(room, template, rng: np.random.Generator, config: ClipConfig = Cli
 
 
 def _cut(labels: list[str], n_target: int, n_min: int) -> int:
-    """Clip length near ``n_target`` that does not cut a jump: end before it, or after it if that is too short."""
+    """Clip length near ``n_target`` that does not cut a jump.
+
+    The behaviour that crosses ``n_target`` runs on: when it holds a jump (an approach walk and
+    the jump, which the target would almost always cut away), the clip ends one settled frame after
+    its landing; otherwise a jump in progress at the target is dropped (end before it) when what
+    is left is long enough, else finished.
+
+    Example:
+        >>> _cut(["walk"] * 10 + ["jump_up"] * 5 + ["idle"] * 3, 8, 4)
+        16
+        >>> _cut(["walk"] * 10 + ["jump_up"] * 5 + ["idle"] * 3, 12, 4)
+        10
+        >>> _cut(["walk"] * 20, 8, 4)
+        8
+    """
     n = min(len(labels), n_target)
-    if n == len(labels) or labels[n - 1] not in JUMP_BEHAVIOURS or labels[n] != labels[n - 1]:
+    if n == len(labels):
+        return n
+    later = [i for i in range(n, len(labels)) if labels[i] in JUMP_BEHAVIOURS]
+    if later and labels[n - 1] not in JUMP_BEHAVIOURS:  # the last behaviour ends in a jump: keep it
+        return min(later[-1] + 2, len(labels))
+    if labels[n - 1] not in JUMP_BEHAVIOURS or labels[n] != labels[n - 1]:
         return n
     start = n - 1
     while start > 0 and labels[start - 1] == labels[n - 1]:

@@ -142,6 +142,9 @@ def test_bad_input(tmp_path):
 
 
 def test_short_clips_are_skipped_with_a_warning(corpus):
+    import json
+
+    longest = max(c["frames"] for s in json.loads((corpus / "corpus.json").read_text())["scenes"] for c in s["clips"])
     with pytest.warns(UserWarning, match="fewer than"):
-        ds = ClipDataset(corpus, DataConfig(T=400, n_bg=16, n_limb=8), "all")
+        ds = ClipDataset(corpus, DataConfig(T=longest, n_bg=16, n_limb=8), "all")  # a window needs T + 1 frames
     assert len(ds) == 0

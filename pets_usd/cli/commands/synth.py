@@ -23,7 +23,7 @@ def add_parser(sub, name, help_text):
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--fps", type=float, default=30.0, help="frames per second of the clips (default 30)")
     p.add_argument("--min-seconds", type=float, default=6.0, help="shortest clip, seconds (default 6)")
-    p.add_argument("--max-seconds", type=float, default=10.0, help="longest clip, seconds (default 10)")
+    p.add_argument("--max-seconds", type=float, default=10.0, help="longest clip, seconds (default 10; a clip that ends in a jump runs on to its landing)")
     p.add_argument("--asset", action="append", default=None, metavar="PATH",
                    help="a real furniture mesh (.glb/.gltf/.obj/.ply) to place in some rooms; repeatable "
                    "(default: ../shared/data/rooms/SheenChair.glb where present)")
