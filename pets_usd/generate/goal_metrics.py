@@ -180,7 +180,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tu
     rng = np.random.default_rng([seed, 0x676F616C])
     from pets_usd.generate.sampling import chain_stride
 
-    clip_s = chain_stride(model.cfg) / model.cfg.fps
+    clip_s, advance_s = model.cfg.num_steps / model.cfg.fps, chain_stride(model.cfg) / model.cfg.fps
     outcomes = []
     starts = query.candidate_starts(max(4, goals // 5), rng)
     for k in range(goals):
@@ -196,7 +196,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tu
         route = aff.route(here, node)
         length = aff.route_length(route)
         g = ResolvedGoal(Beat(None, None, behavior), aff.nodes[node].copy(), node, f"goal {k}")
-        planner = GoalPlanner(aff, [g], clip_s, sk.body_scale, seed)
+        planner = GoalPlanner(aff, [g], clip_s, sk.body_scale, seed, advance_seconds=advance_s)
         start = np.eye(4)
         c, sn = np.cos(st[3]), np.sin(st[3])
         start[:3, :3] = [[c, 0, sn], [0, 1, 0], [-sn, 0, c]]

@@ -229,7 +229,11 @@ class GoalPlanner:
     Args:
         affordances: the scene's surfaces and graph.
         goals: resolved beats (:func:`resolve_direction`); empty = wander.
-        clip_seconds: length of one model clip (T / fps).
+        clip_seconds: length of one model clip (T / fps): a clip's goal is where to be at its end,
+            so waypoints lie one ``clip_seconds`` of walking ahead.
+        advance_seconds: how far each chained clip moves the shot on (the sampler keeps
+            :func:`~pets_usd.generate.sampling.chain_stride` of each clip's T steps); counts of
+            clips (waits, arrival budgets) are in these. None: ``clip_seconds``.
         body_scale: the pet's ``Skeleton.body_scale`` (speeds and tolerances scale with it).
         seed: wandering seed.
         wander: pick new reachable goals when the beats are done (default: only without beats).
@@ -237,10 +241,11 @@ class GoalPlanner:
     """
 
     def __init__(self, affordances: Affordances, goals: list[ResolvedGoal], clip_seconds: float, body_scale: float = 1.0,
-                 seed: int = 0, wander: bool | None = None, arrive: float = 0.15):
+                 seed: int = 0, wander: bool | None = None, arrive: float = 0.15, advance_seconds: float | None = None):
         self.affordances = affordances
         self.goals = list(goals)
         self.clip_seconds = float(clip_seconds)
+        self.advance_seconds = float(clip_seconds if advance_seconds is None else advance_seconds)
         self.scale = float(body_scale)
         self.seed = int(seed)
         self.wander = (not self.goals) if wander is None else bool(wander)
@@ -284,7 +289,7 @@ class GoalPlanner:
             beat = g.beat
             if g.position is None:  # stay here: a wait or a behaviour in place
                 if st.hold is None:
-                    st.hold = max(1, math.ceil(beat.wait / self.clip_seconds)) if (beat.wait or beat.behavior) else 0
+                    st.hold = max(1, math.ceil(beat.wait / self.advance_seconds)) if (beat.wait or beat.behavior) else 0
                     st.last = pos.copy()
                 if st.hold > 0:
                     st.hold -= 1
@@ -297,7 +302,7 @@ class GoalPlanner:
                 if st.budget is None:
                     route = self._route(pos, g.node)
                     length = self.affordances.route_length(route) if route else dist
-                    st.budget = math.ceil(length / (self._speed(beat.behavior) * self.clip_seconds)) + 3
+                    st.budget = math.ceil(length / (self._speed(beat.behavior) * self.advance_seconds)) + 3
                 if dist > self.arrive and st.spent < st.budget:
                     st.spent += 1
                     point, label = self._waypoint(pos, g)
@@ -306,7 +311,7 @@ class GoalPlanner:
                     return point, label
                 st.arrived = True
                 post = beat.behavior in ARRIVAL_BEHAVIOURS
-                st.hold = math.ceil(beat.wait / self.clip_seconds) if beat.wait else (1 if post else 0)
+                st.hold = math.ceil(beat.wait / self.advance_seconds) if beat.wait else (1 if post else 0)
             if st.hold > 0:
                 st.hold -= 1
                 st.label = beat.behavior if beat.behavior in ARRIVAL_BEHAVIOURS else "idle"
@@ -340,9 +345,9 @@ class GoalPlanner:
                 if travelled < 0.3 * budget:  # close to the take-off: this clip jumps
                     return pts[k + 1].copy(), "jump_up" if pts[k + 1, 1] > pts[k, 1] else "jump_down"
                 return pts[k].copy(), gait  # walk to the take-off first
+            if travelled + d >= budget:  # the point on this edge one clip of walking along the route
+                return pts[k] + (budget - travelled) / max(d, 1e-9) * (pts[k + 1] - pts[k]), gait
             travelled += d
-            if travelled >= budget:
-                return pts[k + 1].copy(), gait
         return pts[-1].copy(), gait
 
     def _wander_goal(self, st: _State, pos: np.ndarray) -> ResolvedGoal:
@@ -383,7 +388,7 @@ class ShotPlan:
 
 def plan_shot(stage, scene_label: str, query, skeleton, start_pose: np.ndarray, direction: Direction | None,
               frame, clip_seconds: float, seed: int, wander: bool = True, scene_key: str | None = None,
-              time=None) -> ShotPlan:
+              time=None, advance_seconds: float | None = None) -> ShotPlan:
     """Affordances (cached under ``scene_key``), the direction resolved and checked, and its planner.
 
     Raises:
@@ -401,7 +406,8 @@ def plan_shot(stage, scene_label: str, query, skeleton, start_pose: np.ndarray, 
             raise InputError(scene_label, "the scene has no surface a pet can stand on, so goals cannot be reached")
         return ShotPlan(None, [], [], aff, hit)
     goals = resolve_direction(direction, aff, query, stage, frame, start_pose, scene_label, time) if directed else []
-    planner = GoalPlanner(aff, goals, clip_seconds, skeleton.body_scale, seed, wander=None if directed else True)
+    planner = GoalPlanner(aff, goals, clip_seconds, skeleton.body_scale, seed, wander=None if directed else True,
+                          advance_seconds=advance_seconds)
     shot_goals, where = [], start_pose[:3, 3]
     for i, g in enumerate(goals):
         where = g.position if g.position is not None else where

@@ -352,8 +352,9 @@ def generate(
     from pets_usd.usd.scene_cache import stage_key
 
     plan = plan_shot(stage, str(scene), query, template.skeleton, start_pose, direction, frame,
-                     chain_stride(model.cfg, config.clip_stride) / model.cfg.fps, config.seed, wander,
-                     stage_key(stage, config.time, ()) if config.use_cache else None, config.time)
+                     model.cfg.num_steps / model.cfg.fps, config.seed, wander,
+                     stage_key(stage, config.time, ()) if config.use_cache else None, config.time,
+                     advance_seconds=chain_stride(model.cfg, config.clip_stride) / model.cfg.fps)
     timings["affordances"] = time.perf_counter() - t0
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
                              progress, timings, query if config.contact_cleanup else None, goals=plan.planner,
