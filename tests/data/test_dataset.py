@@ -148,3 +148,24 @@ def test_short_clips_are_skipped_with_a_warning(corpus):
     with pytest.warns(UserWarning, match="fewer than"):
         ds = ClipDataset(corpus, DataConfig(T=longest, n_bg=16, n_limb=8), "all")  # a window needs T + 1 frames
     assert len(ds) == 0
+
+
+def test_start_height_offset_starts_off_the_surface_and_eases_back(corpus):
+    """The window (and its history) start ``offset`` up, then follow the ground truth after the ramp."""
+    ramp = 8
+    base = dict(T=32, n_bg=16, n_limb=8, history_frames=4, body_units=True)
+    plain = ClipDataset(corpus, DataConfig(**base), "all")
+    noisy = ClipDataset(corpus, DataConfig(**base, start_height_noise_m=0.05, start_height_ramp_frames=ramp), "all")
+    index = len(plain) - 1  # a window with a history (not at its clip's start)
+    assert plain.window(index)[1] > 0
+    eye = np.eye(4)
+    a = plain.sample(index, np.random.default_rng(3), True, transform=eye)
+    b = noisy.sample(index, np.random.default_rng(3), True, transform=eye)
+    offset = np.random.default_rng(3).normal(0.0, 0.05)  # the first draw of the window's rng (body units)
+    dy = (b["g"][:, 1, 3] - a["g"][:, 1, 3]).numpy().astype(np.float64)
+    # the start frame moved up with the window's start: relative heights drop by the offset once eased back
+    assert abs(dy[0]) < 1e-6
+    np.testing.assert_allclose(dy[ramp:], -offset, atol=1e-5)
+    assert np.all(np.diff(dy[: ramp + 1]) * np.sign(-offset) >= -1e-6)  # monotone ease, no overshoot
+    # the history moved with the start: in the start frame it is the ground truth's
+    np.testing.assert_allclose(b["hist"].numpy(), a["hist"].numpy(), atol=1e-5)
