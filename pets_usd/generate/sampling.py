@@ -140,7 +140,7 @@ def _format_stage_point(p_canonical: np.ndarray, frame: StageFrame) -> str:
 
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
                    progress: bool = False, timings: dict | None = None, query=None, goals=None,
-                   stride: int | None = None) -> list[Motion]:
+                   stride: int | None = None, ease_seams: bool = True) -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
     Each clip after the first is conditioned on the motion so far (the model's root history and
@@ -162,6 +162,8 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             behaviour id of :data:`pets_usd.core.motion.BEHAVIOURS` wanted there); None = no goal.
         stride: model frames each clip adds before the next one starts from its last kept frame
             (:func:`chain_stride`; None: the default share of the model's T).
+        ease_seams: each clip's first root steps ease from the steps the clip before it had
+            decoded for the same frames (:func:`pets_usd.model.motion_model.ease_from_steps`).
     """
     from pets_usd.generate.contact import ground_root_heights, plant_paws
 
@@ -171,6 +173,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     import torch
 
     from pets_usd.data.conditions import ConditionConfig, build_conditions, from_body_units
+    from pets_usd.model.motion_model import relative_steps
 
     cfg = model.cfg
     steps = cfg.num_steps
@@ -192,6 +195,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         a0 = a0.astype(np.float32)
         a_prev = a0
         roots, arts = [pose[None]], [a0[None].astype(np.float64)]
+        prefix = None
         for c in range(clips):
             t0 = time.perf_counter()
             goal = goals(s, c, pose) if goals is not None else None
@@ -205,9 +209,10 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                 inputs["a_prev"] = torch.from_numpy(a_prev)
             if cfg.use_goal:
                 inputs["goal_label"] = torch.tensor(cond["goal_label"])
-            g, a = model.sample(inputs, 1, gen)
+            g, a = model.sample(inputs, 1, gen, prefix_steps=prefix if ease_seams else None)
             timings["sampling"] += t1 - t0
             timings["model"] += time.perf_counter() - t1
+            prefix = relative_steps(g[:, keep:])[0]  # what this clip planned past the seam
             g, a = g[:, : keep + 1], a[:, : keep + 1]
             local = from_body_units(g[0].double().numpy(), cond["body_scale"])
             world = np.stack([_orthonormal(m) for m in cond["start_frame"] @ local])

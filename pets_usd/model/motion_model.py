@@ -32,6 +32,27 @@ def compose_steps(g0: Tensor, dg: Tensor) -> Tensor:
     return torch.stack(out, dim=1)
 
 
+def ease_from_steps(dg: Tensor, prefix: Tensor) -> Tensor:
+    """Blend the first K steps of dg [B, T, 9] from ``prefix`` [K, 9] (or [B, K, 9]) into dg's own.
+
+    Step k (0-based) is ``(1 - w) prefix_k + w dg_k`` with w = smoothstep((k + 1) / (K + 1)), so a
+    chained clip starts on the steps the clip before it had planned for the same frames and
+    eases into its own (9D steps: the 6D rotation is re-orthonormalised when composed).
+
+    Example:
+        >>> dg = torch.zeros(1, 4, 9); out = ease_from_steps(dg, torch.ones(3, 9))
+        >>> [round(v, 3) for v in out[0, :, 0].tolist()]
+        [0.844, 0.5, 0.156, 0.0]
+    """
+    k = prefix.shape[-2]
+    if k == 0:
+        return dg
+    x = torch.arange(1, k + 1, dtype=dg.dtype, device=dg.device) / (k + 1)
+    w = (x * x * (3 - 2 * x))[:, None]
+    head = (1 - w) * prefix.to(dg) + w * dg[:, :k]
+    return torch.cat([head, dg[:, k:]], dim=1)
+
+
 def relative_steps(g: Tensor) -> Tensor:
     """dG_t = inv(G_{t-1}) @ G_t as 9D: g [B, T+1, 4, 4] -> [B, T, 9]."""
     return rigid_to_9d(invert_rigid(g[:, :-1]) @ g[:, 1:])
@@ -223,7 +244,8 @@ class MotionModel(nn.Module):
         return out["g_pred"], out["a_pred"]
 
     @torch.no_grad()
-    def sample(self, conditions: Mapping[str, Tensor], num_samples: int = 1, generator: torch.Generator | None = None) -> tuple[Tensor, Tensor]:
+    def sample(self, conditions: Mapping[str, Tensor], num_samples: int = 1, generator: torch.Generator | None = None,
+               prefix_steps: Tensor | None = None) -> tuple[Tensor, Tensor]:
         """Generate motions for one set of conditions.
 
         Args:
@@ -234,6 +256,9 @@ class MotionModel(nn.Module):
                 leading batch axis of 1 is accepted on each.
             num_samples: N.
             generator: torch.Generator for the latent draws (fixed seed -> identical output).
+            prefix_steps: [K, 9] relative root steps (the model's units) the first K steps ease
+                from (:func:`ease_from_steps`): a chained clip's overlap with the clip before it,
+                so the seam keeps its speed. The articulation is decoded on the eased trajectory.
 
         Returns:
             (g [N, T+1, 4, 4] with g[:, 0] = g0, a [N, T+1, J, 3] with a[:, 0] = a0).
@@ -270,6 +295,9 @@ class MotionModel(nn.Module):
         z_a = torch.randn(num_samples, cfg.latent_articulation, generator=generator).to(dev)
         cond = self.condition_code(batch, g0)
         mu_p, lv_p = self.trajectory.prior(cond)
-        g = self._decode_trajectory(g0, mu_p + eps * (0.5 * lv_p).exp(), cond)
+        dg = self._denorm_dg(self.trajectory.decode(mu_p + eps * (0.5 * lv_p).exp(), cond))
+        if prefix_steps is not None:
+            dg = ease_from_steps(dg, torch.as_tensor(prefix_steps, dtype=dg.dtype, device=dev))
+        g = compose_steps(g0, dg)
         a = self.decode_articulation(g, a0, z_a, a_prev)
         return g, a
