@@ -8,6 +8,7 @@ import sys
 from pxr import Usd
 
 from pets_usd.cli.demo import DemoConfig, run_demo
+from pets_usd.usd.animation import read_animation
 
 
 def test_demo_end_to_end_small(tmp_path, usd_assert_valid):
@@ -22,8 +23,38 @@ def test_demo_end_to_end_small(tmp_path, usd_assert_valid):
     stage = Usd.Stage.Open(str(tmp_path / "shot.usda"))
     vset = stage.GetPrimAtPath("/Shot/Cat").GetVariantSets().GetVariantSet("motion")
     assert vset.GetVariantNames() == ["sample_0", "sample_1"]
-    for s in summary.samples.values():
-        assert s["frames"] == 31 and s["floating_m"] >= 0
+    for name in vset.GetVariantNames():
+        vset.SetVariantSelection(name)
+        s = summary.samples[name]
+        assert s["frames"] == 31
+        low, high = _floating_window(read_animation(stage), tmp_path / "room.usda")
+        assert low <= s["floating_m"] <= high, (name, s["floating_m"], low, high)
+
+
+def _floating_window(motion, room, samples=20_000, limb=256):
+    """Where the demo's floating error must lie, computed from the written layers with exact distances.
+
+    The metric is the mean, over the 256 limb points moved by the root of every non-jump frame, of
+    the distance to the nearest of ``samples`` points drawn on the room's surface. Each such distance
+    is at least the exact distance to the surface (trimesh's closest point), and at most that plus
+    the gap from the closest surface point to its nearest sample, whose mean for uniform samples of
+    density rho = samples / area is 1 / (2 sqrt(rho)) (nearest neighbour in a planar Poisson
+    process). Window: [exact mean, exact mean + 2 x that gap] (margin 2 on the expected gap)."""
+    import numpy as np
+    import trimesh
+
+    from pets_usd.core.species.template import default_cat
+    from pets_usd.data.conditions import limb_points
+    from pets_usd.usd.scene import read_scene_geometry
+
+    scene = read_scene_geometry(room)
+    mesh = trimesh.Trimesh(scene.points, scene.faces, process=False)
+    p = limb_points(default_cat(), limb)
+    keep = ~motion.jump_mask()
+    world = np.einsum("fab,nb->fna", motion.root[keep, :3, :3], p) + motion.root[keep, None, :3, 3]
+    _, exact, _ = trimesh.proximity.closest_point(mesh, world.reshape(-1, 3))
+    gap = 0.5 / np.sqrt(samples / mesh.area)
+    return float(exact.mean()), float(exact.mean() + 2 * gap)
 
 
 def test_demo_cli_refuses_to_overwrite_without_force(tmp_path):

@@ -113,6 +113,21 @@ def test_cli_import_mesh(tmp_path, capsys):
     out = tmp_path / "box.usda"
     assert main(["import", "mesh", str(src), "-o", str(out), "--up", "z", "--units", "mm"]) == 0
     assert _errors(out) == []
+    from pxr import UsdGeom
+
+    from pets_usd.usd.scene import read_scene_geometry
+
+    # the file's own numbers kept, the stated units and axis authored: a 1 x 1 x 1 box in mm, Z up
+    stage, meshes = _meshes(out)
+    assert UsdGeom.GetStageMetersPerUnit(stage) == pytest.approx(0.001, rel=1e-12)
+    assert UsdGeom.GetStageUpAxis(stage) == "Z"
+    points = np.concatenate([np.array(m.GetPointsAttr().Get()) for m in meshes])
+    corners = np.unique(points.round(7), axis=0)  # STL repeats each corner per triangle
+    np.testing.assert_allclose(corners, np.unique(trimesh.creation.box().vertices, axis=0), atol=1e-7)
+    # read back in metres, Y up: a 1 mm cube whose Z-up top (+z) is canonical +y
+    lo, hi = read_scene_geometry(out).bounds()
+    np.testing.assert_allclose(hi - lo, [0.001] * 3, rtol=1e-6)
+    np.testing.assert_allclose(hi, [0.0005] * 3, rtol=1e-6)
     assert main(["import", "mesh", str(tmp_path / "none.obj"), "-o", str(tmp_path / "n.usda")]) == EXIT_INPUT
     err = capsys.readouterr().err
     assert "none.obj: no such file" in err and "Traceback" not in err

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from pxr import Gf, Sdf, Usd, UsdGeom
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel
 
 from pets_usd.core.errors import InputError
 from pets_usd.usd.scene import read_scene_geometry
@@ -96,7 +96,32 @@ def test_scene_cache_hits_on_unchanged_stage(tmp_path, monkeypatch):
     np.testing.assert_array_equal(a.points, b.points)
 
 
+def _baked_by_usdskel(path):
+    """(triangle count, world points [N, 3], rest points [N, 3]) of every mesh, skinned by UsdSkel's own
+    ``BakeSkinning`` at the first time code: an independent path to what read_scene_geometry returns."""
+    src = Usd.Stage.Open(str(path))
+    assert UsdGeom.GetStageUpAxis(src) == "Y" and UsdGeom.GetStageMetersPerUnit(src) == 1.0  # canonical already
+    rest = [np.array(UsdGeom.Mesh(p).GetPointsAttr().Get(), dtype=float) for p in src.Traverse() if p.IsA(UsdGeom.Mesh)]
+    stage = Usd.Stage.Open(src.Flatten())
+    assert UsdSkel.BakeSkinning(stage.Traverse())
+    t = Usd.TimeCode.EarliestTime()
+    xc = UsdGeom.XformCache(t)
+    triangles, world = 0, []
+    for p in stage.Traverse():
+        if p.IsA(UsdGeom.Mesh):
+            m = UsdGeom.Mesh(p)
+            triangles += int((np.array(m.GetFaceVertexCountsAttr().Get()) - 2).sum())  # a fan per polygon
+            w = np.array(xc.GetLocalToWorldTransform(p))
+            world.append(np.array(m.GetPointsAttr().Get(t), dtype=float) @ w[:3, :3] + w[3, :3])
+    return triangles, np.concatenate(world), np.concatenate(rest)
+
+
 def test_real_usd_wg_assets_read_as_scenes(shared_data):
     for name in ("RiggedSimple.usdz", "RiggedFigure.usdz"):
         mesh = read_scene_geometry(shared_data / "usd-wg" / name)
-        assert mesh.num_triangles > 100 and np.isfinite(mesh.points).all()
+        triangles, world, rest = _baked_by_usdskel(shared_data / "usd-wg" / name)
+        assert mesh.num_triangles == triangles  # 188 and 256: every polygon, once
+        # the same points as UsdSkel's bake (float32 data: 1e-6 m), compared per axis as sorted sets
+        assert mesh.points.shape == world.shape
+        np.testing.assert_allclose(np.sort(mesh.points, 0), np.sort(world, 0), atol=1e-6)
+        assert np.abs(np.sort(rest, 0) - np.sort(world, 0)).max() > 0.01  # posed, not the rest mesh
