@@ -19,23 +19,18 @@ from pets_usd.ingest.lab4d import Lab4DImportConfig, import_lab4d, read_export  
 CV4 = np.diag([1.0, -1.0, -1.0, 1.0])
 
 
-@pytest.fixture(scope="module")
-def pikachu():
-    """The real Lab4D cat mesh when ../shared/data is present; None (the template) otherwise.
-
-    The swap is never quiet: under ``CI`` a missing mesh fails (tests/conftest.py's rule for
-    ../shared), elsewhere it is reported as a warning in the test summary."""
-    import warnings
-
-    from tests.conftest import IN_CI, SHARED_DATA, need_shared
+def _source_mesh(mesh: str):
+    """The mesh the export is written from: ``"real"`` is the Lab4D cat in ../shared/data, and where
+    it is absent the case is skipped with its reason (and fails under ``CI``, tests/conftest.py's rule
+    for ../shared), never swapped for another mesh; ``"template"`` (None) is the template's own mesh,
+    a case of its own that always runs."""
+    if mesh == "template":
+        return None
+    from tests.conftest import SHARED_DATA, need_shared
 
     p = SHARED_DATA / "lab4d-cat" / "cat-pikachu-mesh.obj"
-    if p.is_file():
-        return p
-    if IN_CI:
-        need_shared(p, "the real Lab4D cat mesh")
-    warnings.warn(f"{p} not found: the Lab4D import tests use the template's mesh instead of the real cat", UserWarning)
-    return None
+    need_shared(p, "the real Lab4D cat mesh")
+    return p
 
 
 def _world_points(fx, points_obj_t: np.ndarray) -> np.ndarray:
@@ -73,12 +68,13 @@ def _skel_world(shot: Path, times: int):
     return stage, np.stack(joints), np.stack(skinned)
 
 
-@pytest.mark.parametrize("layout,dict_frames", [("main", False), ("ppr", False), ("ppr", True)])
-def test_import_recovers_skeleton_and_motion(tmp_path, pikachu, layout, dict_frames):
+@pytest.mark.parametrize("layout,dict_frames,mesh", [("main", False, "real"), ("ppr", False, "real"),
+                                                     ("ppr", True, "real"), ("main", False, "template")])
+def test_import_recovers_skeleton_and_motion(tmp_path, layout, dict_frames, mesh):
     from pets_usd.core.species.quad import QUAD_PARENTS, quad_from_rest, quad_skeleton
     from pets_usd.usd.validate import validate_layer
 
-    fx = write_lab4d_export(tmp_path / "export", layout, pikachu, num_frames=6, dict_frames=dict_frames)
+    fx = write_lab4d_export(tmp_path / "export", layout, _source_mesh(mesh), num_frames=6, dict_frames=dict_frames)
     out = import_lab4d(fx.folder, tmp_path / "usd", Lab4DImportConfig(world_scale=fx.scale))
     assert {"cat", "anim", "shot"} <= set(out)
     if layout == "ppr":
