@@ -30,6 +30,16 @@ def _frames(cat, so3, root, n=3000, noise=0.002, seed=2):
     return [p[sub] + rng.normal(0, noise, (n, 3)) for p in pts]
 
 
+def _model_point_precision(points, faces, model_points: int) -> float:
+    """How finely the fit can place the surface, metres: it matches ``model_points`` vertices of the
+    template to the data, and a displacement shorter than their spacing barely changes a nearest-point
+    match. For points spread over area A (density rho = n / A) the mean nearest-neighbour distance is
+    1 / (2 sqrt(rho)) (planar Poisson process)."""
+    import trimesh
+
+    return 0.5 * float(np.sqrt(trimesh.Trimesh(points, faces, process=False).area / model_points))
+
+
 def test_fit_recovers_known_motion():
     import torch
 
@@ -41,11 +51,15 @@ def test_fit_recovers_known_motion():
     cat = default_cat()
     so3, root = _known_motion(cat)
     frames = _frames(cat, so3, root)  # 8 frames, 2 mm noise
-    result = fit_motion(frames, cat, FitConfig(steps_root=40, steps_coarse=80, steps_fine=100))
+    config = FitConfig(steps_root=40, steps_coarse=80, steps_fine=100)
+    result = fit_motion(frames, cat, config)
     gt = joint_world_positions(cat.skeleton, so3, root)
     got = result.motion.joint_positions(result.skeleton)
     err = np.linalg.norm(gt - got, axis=-1).mean() / cat.skeleton.body_length
-    assert err < 0.02, err  # measured ~0.011
+    # Bound: the model points' precision (600 of the template's 0.339 m^2: 11.9 mm = 0.026 body
+    # lengths; the 2 mm data noise is far below it). Measured 0.011 (margin 2.4).
+    bound = _model_point_precision(cat.points, cat.faces, config.model_points) / cat.skeleton.body_length
+    assert err <= bound, (err, bound)
     # the fit is an improvement on the rest pose at the fitted root
     rest = joint_world_positions(cat.skeleton, np.zeros_like(so3), result.motion.root)
     assert np.linalg.norm(gt - rest, axis=-1).mean() / cat.skeleton.body_length > 2 * err
@@ -150,4 +164,4 @@ def test_fit_lab4d_main_frame_meshes(tmp_path):
     ref = (np.einsum("tab,tnb->tna", fx.object_to_world[:, :3, :3], ref) + fx.object_to_world[:, None, :3, 3]) @ CV.T * fx.scale
     body = quad_from_rest(fx.rest).body_length * fx.scale
     err = np.linalg.norm(got - ref, axis=-1).mean() / body
-    assert err < 0.03, err  # measured ~0.013
+    assert err < 0.03, err  # measured ~0.014 (not derived: above the 500 model points' precision, 0.0074)
