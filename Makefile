@@ -3,7 +3,7 @@ PYTHON ?= python3
 PIP ?= $(PYTHON) -m pip
 DEMO_OUT ?= out/demo
 
-.PHONY: install demo test bench bench-cycles-venv schema
+.PHONY: install demo samples test bench bench-cycles-venv schema
 
 install:
 	@if command -v apt-get >/dev/null 2>&1 && ! ldconfig -p 2>/dev/null | grep -q libLLVM.so.19; then \
@@ -15,6 +15,10 @@ install:
 
 demo: install
 	$(PYTHON) -m pets_usd.cli demo -o $(DEMO_OUT) --force
+
+# samples/ as tests/test_samples.py regenerates it (the demo's defaults, one torch thread) + the contact sheet
+samples: install
+	$(PYTHON) scripts/make_samples.py samples
 
 test: install
 	$(PYTHON) -m pytest -q -p no:cacheprovider
