@@ -15,16 +15,22 @@ frames at the same resolution and spp:
 - **Cycles** (CPU, bpy 5.0.1) in its own venv (``.venv-blender``, made by
   ``make bench-cycles-venv``; bpy pins numpy < 2), driven by a worker subprocess: the
   shot imported with Blender's USD importer, the same camera and the same lights
-  (pets-usd's rig rebuilt as Blender lights), no denoising, no adaptive sampling,
-  3 bounces like Mitsuba's ``max_depth`` 4.
+  (pets-usd's rig rebuilt as Blender lights; an area light's power is pi * radiance *
+  area, checked against a large panel over a Lambertian floor), Lambertian Diffuse BSDFs
+  for the displayColor prims like pets-usd's, no denoising, no adaptive sampling, no
+  clamping or glossy blur, persistent data, and 2 bounces, which is Mitsuba's
+  ``max_depth`` 4 (Mitsuba counts path segments, 2 = direct light; Cycles counts bounces,
+  0 = direct light). A Cycles frame is ``frame_set`` (the armature deform) + render + EXR.
 
 The outputs are compared as well as the times (mean RGB and PSNR of the displayed
-frames, Cycles scaled to Mitsuba's mean). ``--denoise-figure`` adds PSNR against a
-256 spp ground truth for raw 8 spp, denoised 8 spp and raw 32 spp.
+frames, as rendered and with Cycles scaled to Mitsuba's mean). ``--denoise-figure`` adds
+PSNR against a 256 spp ground truth for raw 8 spp, denoised 8 spp and raw 32 spp.
 
     python benchmarks/bench_render.py [--res 384x256] [--spp 32] [--frames 6] [--rounds 2] [--out DIR]
-                                      [--no-cycles] [--denoise-figure]
+                                      [--shot SHOT] [--no-cycles] [--no-denoised] [--denoise-figure]
 
+Every renderer reports wall seconds and process CPU seconds (all of its threads) per
+frame; on a machine shared with other jobs the CPU figures are the steadier ones.
 Timings are medians over every round's frames but each block's first (which holds
 Mitsuba's JIT compilation or Blender's scene sync).
 """
@@ -66,13 +72,23 @@ def cycles_worker(spec_path: str) -> int:
     bpy.ops.wm.usd_import(filepath=spec["shot"])
     scene = bpy.context.scene
     scene.render.engine = "CYCLES"
+    scene.render.use_persistent_data = True  # keep the synced scene between frames, as pets-usd keeps its own
     cyc = scene.cycles
     cyc.device = "CPU"
     cyc.samples = int(spec["spp"])
     cyc.use_adaptive_sampling = False
     cyc.use_denoising = False
-    cyc.max_bounces = 3  # Mitsuba's path max_depth 4 = 3 bounces
-    cyc.diffuse_bounces = cyc.glossy_bounces = cyc.transmission_bounces = 3
+    # Mitsuba's path max_depth counts path segments (2 = direct light only); Cycles counts bounces
+    # after the first hit (0 = direct light only): max_depth 4 is 2 bounces.
+    bounces = max(int(spec["max_depth"]) - 2, 0)
+    cyc.max_bounces = bounces
+    cyc.diffuse_bounces = cyc.glossy_bounces = cyc.transmission_bounces = bounces
+    cyc.transparent_max_bounces = 8
+    cyc.volume_bounces = 0
+    # Mitsuba neither clamps nor blurs: Cycles' defaults (indirect clamp 10, filter glossy 1) off.
+    cyc.sample_clamp_direct = 0.0
+    cyc.sample_clamp_indirect = 0.0
+    cyc.blur_glossy = 0.0
     cyc.seed = 0
     scene.render.resolution_x, scene.render.resolution_y = spec["res"]
     scene.render.resolution_percentage = 100
@@ -80,7 +96,10 @@ def cycles_worker(spec_path: str) -> int:
     scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.image_settings.color_depth = "32"
     scene.view_settings.view_transform = "Standard"
-    # displayColor -> base colour (Blender reads it as a colour attribute but binds no material).
+    scene.view_settings.exposure = 0.0
+    scene.cycles.film_exposure = 1.0
+    # displayColor -> a Lambertian Diffuse BSDF, like pets-usd's prims without a material (Blender reads
+    # displayColor as a colour attribute but binds no material).
     for obj in list(scene.objects):
         if obj.type != "MESH" or obj.active_material is not None:
             continue
@@ -88,15 +107,22 @@ def cycles_worker(spec_path: str) -> int:
         name = "displayColor" if "displayColor" in attrs else (attrs[0].name if len(attrs) else None)
         mat = bpy.data.materials.new(f"{obj.name}_display")
         mat.use_nodes = True
-        bsdf = mat.node_tree.nodes["Principled BSDF"]
-        bsdf.inputs["Roughness"].default_value = 1.0
+        nodes, links = mat.node_tree.nodes, mat.node_tree.links
+        for node in list(nodes):
+            if node.type != "OUTPUT_MATERIAL":
+                nodes.remove(node)
+        bsdf = nodes.new("ShaderNodeBsdfDiffuse")
+        bsdf.inputs["Roughness"].default_value = 0.0  # Lambert
         if name is not None:
-            node = mat.node_tree.nodes.new("ShaderNodeVertexColor")
+            node = nodes.new("ShaderNodeVertexColor")
             node.layer_name = name
-            mat.node_tree.links.new(node.outputs["Color"], bsdf.inputs["Base Color"])
+            links.new(node.outputs["Color"], bsdf.inputs["Color"])
         else:
-            bsdf.inputs["Base Color"].default_value = (0.18, 0.18, 0.18, 1.0)
+            bsdf.inputs["Color"].default_value = (0.18, 0.18, 0.18, 1.0)
+        links.new(bsdf.outputs["BSDF"], nodes["Material Output"].inputs["Surface"])
         obj.data.materials.append(mat)
+    materials = {obj.name: (obj.active_material.name if obj.active_material else None)
+                 for obj in scene.objects if obj.type == "MESH"}
     # USD Y-up -> Blender Z-up: the importer turns the stage +90 degrees about X.
     y_to_z = mathutils.Matrix.Rotation(math.pi / 2, 4, "X") if spec["up"] == "Y" else mathutils.Matrix.Identity(4)
     cam = bpy.data.objects.new("AutoCam", bpy.data.cameras.new("AutoCam"))
@@ -136,17 +162,17 @@ def cycles_worker(spec_path: str) -> int:
             obj.matrix_world = y_to_z @ m
         data.color = colour
         scene.collection.objects.link(obj)
-    print(json.dumps({"ready": True}), flush=True)
+    print(json.dumps({"ready": True, "materials": materials}), flush=True)
     for line in sys.stdin:
         line = line.strip()
         if not line:
             break
         frame, path = line.split(" ", 1)
-        scene.frame_set(int(round(float(frame))))
+        t, c = time.perf_counter(), time.process_time()
+        scene.frame_set(int(round(float(frame))))  # posing (armature deform) counts, as pets-usd's does
         scene.render.filepath = path
-        t = time.perf_counter()
         bpy.ops.render.render(write_still=True)
-        print(json.dumps({"frame": float(frame), "seconds": time.perf_counter() - t}), flush=True)
+        print(json.dumps({"frame": float(frame), "seconds": time.perf_counter() - t, "cpu": time.process_time() - c}), flush=True)
     return 0
 
 
@@ -160,7 +186,7 @@ class CyclesWorker:
         self.log = open(folder / "cycles_worker.log", "w")
         self.proc = subprocess.Popen([str(BLENDER_PY), __file__, "--cycles-worker", str(spec_path)],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log, text=True)
-        self._read("ready")
+        self.materials = self._read("ready").get("materials", {})
 
     def _read(self, key: str) -> dict:
         for line in self.proc.stdout:
@@ -171,10 +197,12 @@ class CyclesWorker:
                     return msg
         raise RuntimeError(f"the Cycles worker stopped (see {self.log.name})")
 
-    def render(self, frame: float, path: Path) -> float:
+    def render(self, frame: float, path: Path) -> tuple[float, float]:
+        """(wall seconds, process CPU seconds) of posing, rendering and writing one frame."""
         self.proc.stdin.write(f"{frame} {path}\n")
         self.proc.stdin.flush()
-        return float(self._read("seconds")["seconds"])
+        msg = self._read("seconds")
+        return float(msg["seconds"]), float(msg["cpu"])
 
     def close(self) -> None:
         if self.proc.poll() is None:
@@ -247,7 +275,7 @@ def cycles_spec(shot: Path, scene, res, spp: int) -> dict:
             item["basis"] = [f[:3, i].tolist() for i in range(4)]
         lights.append(item)
     cam = scene.camera
-    return {"shot": str(shot), "res": list(res), "spp": int(spp), "camera": cam.to_world.tolist(), "fov_x": float(cam.fov_x),
+    return {"shot": str(shot), "res": list(res), "spp": int(spp), "max_depth": int(scene.config.max_depth), "camera": cam.to_world.tolist(), "fov_x": float(cam.fov_x),
             "near": float(cam.near), "far": float(cam.far), "lights": lights,
             "up": "Z" if UsdGeom.GetStageUpAxis(scene.stage) == UsdGeom.Tokens.z else "Y"}
 
@@ -315,6 +343,8 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=2, help="interleaved rounds of the three renderers (default 2)")
     ap.add_argument("--out", help="keep the shot and frames here (default: a temporary folder)")
     ap.add_argument("--no-cycles", action="store_true", help="skip Blender Cycles")
+    ap.add_argument("--shot", help="render this shot instead of building one (a cat walking in a room with a ceiling)")
+    ap.add_argument("--no-denoised", action="store_true", help="skip the denoised preview line")
     ap.add_argument("--denoise-figure", action="store_true", help="also measure denoising against a 256 spp ground truth")
     ap.add_argument("--cycles-worker", metavar="SPEC", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -332,7 +362,7 @@ def main(argv=None) -> int:
 
     res = tuple(int(x) for x in args.res.split("x"))
     folder = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="bench_render_"))
-    shot, how = build_shot(folder / "shot", args.frames)
+    shot, how = (Path(args.shot), "given") if args.shot else build_shot(folder / "shot", args.frames)
     stage = Usd.Stage.Open(str(shot))
     s0 = float(stage.GetStartTimeCode())
     times = [s0 + i for i in range(args.frames)]
@@ -350,45 +380,65 @@ def main(argv=None) -> int:
     else:
         cycles = CyclesWorker(cycles_spec(shot, bare, res, args.spp), folder / "cycles")
 
-    spf = {"pets-usd": [], "pets-usd wall": [], "pets-usd denoised wall": [], "bare mitsuba": [], "cycles": []}
+    # Wall seconds and process CPU seconds (every thread of the renderer's process) per frame; CPU time
+    # is the steadier figure where other jobs share the cores.
+    keys = ("pets-usd", "pets-usd loop", "pets-usd denoised loop", "bare mitsuba", "cycles")
+    wall = {k: [] for k in keys}
+    cpu = {k: [] for k in keys}
     last = {}
     for r in range(args.rounds):
         settings = RenderSettings(width=res[0], height=res[1], spp=args.spp, frames=(times[0], times[-1]),
                                   auto_camera=True, formats=("exr",), denoise=False, force=True, name="pets")
         got = render_stage(shot, folder / "pets", settings)
-        spf["pets-usd"] += got.frame_seconds[1:]
-        spf["pets-usd wall"] += got.loop_seconds[1:]
+        wall["pets-usd"] += got.frame_seconds[1:]
+        wall["pets-usd loop"] += got.loop_seconds[1:]
+        cpu["pets-usd loop"] += got.loop_cpu_seconds[1:]
         last["pets-usd"] = got.exr
-        den = render_stage(shot, folder / "pets_denoised", RenderSettings(
-            width=res[0], height=res[1], spp=args.spp, frames=(times[0], times[-1]), auto_camera=True,
-            formats=("png",), denoise=True, force=True, name="pets"))
-        spf["pets-usd denoised wall"] += den.loop_seconds[1:]
-        last["pets-usd denoised"] = den.png
-        block = []
+        if not args.no_denoised:
+            den = render_stage(shot, folder / "pets_denoised", RenderSettings(
+                width=res[0], height=res[1], spp=args.spp, frames=(times[0], times[-1]), auto_camera=True,
+                formats=("png",), denoise=True, force=True, name="pets"))
+            wall["pets-usd denoised loop"] += den.loop_seconds[1:]
+            cpu["pets-usd denoised loop"] += den.loop_cpu_seconds[1:]
         for i, _ in enumerate(times):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             img = np.array(mi.render(bare.scene, seed=i, spp=args.spp), dtype=np.float32)
-            block.append(time.perf_counter() - t)
-        spf["bare mitsuba"] += block[1:]
+            if i:
+                wall["bare mitsuba"].append(time.perf_counter() - t)
+                cpu["bare mitsuba"].append(time.process_time() - c)
         last["bare"] = img
+        line = (f"round {r + 1}: pets-usd {_median(got.loop_seconds[1:]):.3f} s ({_median(got.loop_cpu_seconds[1:]):.3f} CPU-s), "
+                f"bare {_median(wall['bare mitsuba'][-len(times) + 1:]):.3f} s ({_median(cpu['bare mitsuba'][-len(times) + 1:]):.3f} CPU-s)")
         if cycles is not None:
             block = [cycles.render(t, folder / "cycles" / f"cycles.{int(t):04d}.exr") for t in times]
-            spf["cycles"] += block[1:]
-        print(f"round {r + 1}: pets-usd {_median(got.frame_seconds[1:]):.3f}, bare {_median(spf['bare mitsuba'][-len(times) + 1:]):.3f}"
-              + (f", cycles {_median(block[1:]):.3f}" if cycles is not None else "") + " s/frame", flush=True)
+            wall["cycles"] += [x[0] for x in block[1:]]
+            cpu["cycles"] += [x[1] for x in block[1:]]
+            line += f", cycles {_median([x[0] for x in block[1:]]):.3f} s ({_median([x[1] for x in block[1:]]):.3f} CPU-s)"
+        print(line + " per frame", flush=True)
     if cycles is not None:
         cycles.close()
 
-    p, w, dw, b = (_median(spf[k]) for k in ("pets-usd", "pets-usd wall", "pets-usd denoised wall", "bare mitsuba"))
-    print(f"pets-usd                {p:.3f} s/frame (pose + update + render; median of {len(spf['pets-usd'])} frames)")
-    print(f"pets-usd, whole loop    {w:.3f} s/frame (incl. EXR writing, overlapped)")
-    print(f"pets-usd, denoised      {dw:.3f} s/frame (incl. AOVs, OIDN, PNG writing, overlapped)")
-    print(f"bare mitsuba (static)   {b:.3f} s/frame (mi.render of the same scene, no update)")
-    print(f"ratio pets-usd / bare mitsuba = {p / b:.2f}x (whole loop {w / b:.2f}x, denoised preview {dw / b:.2f}x)")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    W = {k: _median(v) for k, v in wall.items()}
+    C = {k: _median(v) for k, v in cpu.items()}
+    n = len(wall["pets-usd loop"])
+    print(f"per frame, median of {n} frames (wall s | process CPU s); load average at the end {load:.1f} on {os.cpu_count()} CPUs")
+    print(f"pets-usd, update+render {W['pets-usd']:.3f} |   -    (skinned points and normals written, params.update(), mi.render)")
+    print(f"pets-usd, whole loop    {W['pets-usd loop']:.3f} | {C['pets-usd loop']:.3f}  (plus posing and EXR writing, overlapped)")
+    if not args.no_denoised:
+        print(f"pets-usd, denoised      {W['pets-usd denoised loop']:.3f} | {C['pets-usd denoised loop']:.3f}  (plus the AOV pass, OIDN and PNG writing)")
+    print(f"bare mitsuba (static)   {W['bare mitsuba']:.3f} | {C['bare mitsuba']:.3f}  (mi.render of the same scene, no update)")
+    b, bc = W["bare mitsuba"], C["bare mitsuba"]
+    print(f"ratio pets-usd / bare mitsuba: whole loop {W['pets-usd loop'] / b:.2f}x wall, {C['pets-usd loop'] / bc:.2f}x CPU "
+          f"(update+render {W['pets-usd'] / b:.2f}x wall"
+          + (f"; denoised preview {W['pets-usd denoised loop'] / b:.2f}x wall, {C['pets-usd denoised loop'] / bc:.2f}x CPU)" if not args.no_denoised else ")"))
     if cycles is not None:
-        c = _median(spf["cycles"])
-        print(f"blender cycles          {c:.3f} s/frame (CPU, median of {len(spf['cycles'])} frames)")
-        print(f"ratio cycles / pets-usd = {c / p:.2f}x (whole loop {c / w:.2f}x, denoised preview {c / dw:.2f}x)")
+        c, cc = W["cycles"], C["cycles"]
+        print(f"blender cycles          {c:.3f} | {cc:.3f}  (CPU device; frame_set + render + EXR writing)")
+        print(f"ratio cycles / pets-usd whole loop: {c / W['pets-usd loop']:.2f}x wall, {cc / C['pets-usd loop']:.2f}x CPU"
+              + (f"; vs the denoised preview {c / W['pets-usd denoised loop']:.2f}x wall, {cc / C['pets-usd denoised loop']:.2f}x CPU"
+                 if not args.no_denoised else ""))
+        print(f"cycles materials: {cycles.materials}")
         # Outputs: the last frame of each, displayed (sRGB) at one exposure; Cycles scaled to Mitsuba's mean.
         mit = read_image(last["pets-usd"][-1])[..., :3]
         cyc_path = folder / "cycles" / f"cycles.{int(times[-1]):04d}.exr"
@@ -400,11 +450,12 @@ def main(argv=None) -> int:
         a, bb = to_display(mit, exposure=stops), to_display(cyc * ratio, exposure=stops)
         print(f"outputs (frame {int(times[-1])}): mean RGB mitsuba {np.round(mit.mean((0, 1)), 4).tolist()}, cycles "
               f"{np.round(cyc.mean((0, 1)), 4).tolist()} (mitsuba/cycles {ratio:.2f}); PSNR of the displayed frames "
-              f"after matching means {psnr(a, bb):.1f} dB; raw-vs-raw {psnr(a, to_display(cyc, exposure=stops)):.1f} dB")
+              f"after matching means {psnr(a, bb):.1f} dB; as rendered {psnr(a, to_display(cyc, exposure=stops)):.1f} dB")
         from pets_usd.render.outputs import write_png
 
-        write_png(folder / "mitsuba_vs_cycles.png", np.round(np.concatenate([a, bb], axis=1) * 255).astype(np.uint8), force=True)
-        print(f"side by side: {folder / 'mitsuba_vs_cycles.png'}")
+        raw = to_display(cyc, exposure=stops)
+        write_png(folder / "mitsuba_vs_cycles.png", np.round(np.concatenate([a, raw, bb], axis=1) * 255).astype(np.uint8), force=True)
+        print(f"side by side (pets-usd | cycles at the same exposure | cycles scaled to the same mean): {folder / 'mitsuba_vs_cycles.png'}")
     if args.denoise_figure:
         fig = denoise_figure(shot, res, times[len(times) // 2], folder / "denoise")
         for k, v in fig.items():

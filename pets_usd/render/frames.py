@@ -140,6 +140,8 @@ class RenderResult:
             overlapped), without building the scene.
         loop_seconds: per frame, the loop's time from this frame's start to the next one's
             (the last one's up to its file being written): the overlapped cost of a frame.
+        loop_cpu_seconds: the same spans in process CPU time (every thread: Mitsuba's, posing,
+            denoising, writing); steadier than wall time on a machine that other jobs share.
         exposure: the display exposure used (stops).
         denoised: whether the displayed frames were denoised.
         lighting: ``stage`` (its UsdLux lights), ``interior`` or ``outdoor`` (the automatic rig).
@@ -157,6 +159,7 @@ class RenderResult:
     frame_seconds: list[float] = field(default_factory=list)
     wall_seconds: float = 0.0
     loop_seconds: list[float] = field(default_factory=list)
+    loop_cpu_seconds: list[float] = field(default_factory=list)
     exposure: float = 0.0
     denoised: bool = False
     lighting: str = "stage"
@@ -389,7 +392,7 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
         next_pose = poser.submit(scene.pose, times[0])
         pending: list = []
         for i, t in iterator:
-            start = _time.perf_counter()
+            start, cpu_start = _time.perf_counter(), _time.process_time()
             posed = next_pose.result()
             if i + 1 < len(times):
                 next_pose = poser.submit(scene.pose, times[i + 1])
@@ -401,11 +404,13 @@ def render_stage(stage_path: str | os.PathLike | Usd.Stage, out_dir: str | os.Pa
             while len(pending) > 1:  # at most one frame waiting behind the one being written
                 pending.pop(0).result()
             result.loop_seconds.append(_time.perf_counter() - start)
-        drain = _time.perf_counter()
+            result.loop_cpu_seconds.append(_time.process_time() - cpu_start)
+        drain, cpu_drain = _time.perf_counter(), _time.process_time()
         for fut in pending:
             fut.result()
         if result.loop_seconds:
             result.loop_seconds[-1] += _time.perf_counter() - drain
+            result.loop_cpu_seconds[-1] += _time.process_time() - cpu_drain
         result.wall_seconds = _time.perf_counter() - loop_start
     result.gif = plan.get("gif")
     result.mp4 = plan.get("mp4")
