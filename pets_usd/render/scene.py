@@ -64,6 +64,10 @@ class SceneConfig:
 
 #: scene key of the shape group that holds the meshes that never move (emitting ones excepted)
 STATIC_GROUP = "static_group"
+#: scene key of the shape group that holds the moving meshes (emitting ones excepted)
+DYNAMIC_GROUP = "dynamic_group"
+#: put the moving meshes in a shape group of their own (see :class:`StageScene`)
+_GROUP_DYNAMIC = True
 
 #: Mitsuba ``aov`` integrator channels (after its RGBA): albedo RGB, shading normal XYZ
 AOV_SPEC = "albedo:albedo,nn:sh_normal"
@@ -228,11 +232,24 @@ class StageScene:
                 self.dynamic.append(mesh)
             elif emitter is None:
                 static.append(mesh.name)
+        #: mesh name -> its key prefix in :attr:`params` (a mesh inside a shape group is ``group.name``)
+        self.param_prefix: dict[str, str] = {m.name: m.name for m in self.meshes}
         if self.dynamic and static:
-            # The still meshes in one instanced shape group: their acceleration structure is built
-            # once, and a frame's params.update() rebuilds only the top level (the moving meshes).
+            # The still meshes in one instanced shape group, the moving ones in another: Mitsuba 3.9 with
+            # Embree rebuilds every BVH of the scene on each params.update(), but a shape group's own
+            # Embree scene is built at Embree's medium quality, where the top level (HIGH, spatial
+            # splits) costs several times more per triangle (the cat's 39k triangles: see
+            # benchmarks/bench_render.py).
             scene_dict[STATIC_GROUP] = {"type": "shapegroup", **{k: shapes.pop(k) for k in static}}
             scene_dict["static_instance"] = {"type": "instance", "shapegroup": {"type": "ref", "id": STATIC_GROUP}}
+            for k in static:
+                self.param_prefix[k] = f"{STATIC_GROUP}.{k}"
+            moving = [m.name for m in self.dynamic if m.name in shapes and shapes[m.name].emitter() is None]
+            if _GROUP_DYNAMIC and moving:
+                scene_dict[DYNAMIC_GROUP] = {"type": "shapegroup", **{k: shapes.pop(k) for k in moving}}
+                scene_dict["dynamic_instance"] = {"type": "instance", "shapegroup": {"type": "ref", "id": DYNAMIC_GROUP}}
+                for k in moving:
+                    self.param_prefix[k] = f"{DYNAMIC_GROUP}.{k}"
         scene_dict.update(shapes)
 
         # Camera: explicit path, else the stage's first camera, else automatic framing.
@@ -432,9 +449,10 @@ class StageScene:
             if name == "__camera__":
                 continue
             pos, nrm = value
-            params[f"{name}.vertex_positions"] = _float_array(mi, pos)
+            key = self.param_prefix[name]
+            params[f"{key}.vertex_positions"] = _float_array(mi, pos)
             if nrm is not None:
-                params[f"{name}.vertex_normals"] = _float_array(mi, nrm)
+                params[f"{key}.vertex_normals"] = _float_array(mi, nrm)
             changed = True
         if "__camera__" in posed:
             self.camera = posed["__camera__"]

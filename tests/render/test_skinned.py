@@ -154,7 +154,7 @@ def test_scene_is_built_once_and_updated_in_place(tmp_path):
     mi = activate_variant("auto")
     scene = StageScene(Usd.Stage.Open(str(path)), SceneConfig(16, 12, 1), [0.0, 1.0, 2.0], mi)
     assert [m.path for m in scene.dynamic] == ["/World/Strip/Geom"]  # the static floor is not touched per frame
-    key = f"{scene.dynamic[0].name}.vertex_positions"
+    key = f"{scene.param_prefix[scene.dynamic[0].name]}.vertex_positions"
     built = scene.scene
     before = np.array(scene.params[key])
     scene.set_time(2.0)
@@ -162,3 +162,25 @@ def test_scene_is_built_once_and_updated_in_place(tmp_path):
     after = np.array(scene.params[key])
     assert np.abs(after - before).max() > 0.5
     np.testing.assert_allclose(after.reshape(-1, 3), scene.dynamic[0].world_positions(2.0), atol=1e-5)
+
+
+def test_moving_meshes_in_their_own_shape_group_render_the_same(tmp_path, monkeypatch):
+    """The moving meshes sit in a shape group of their own (Embree rebuilds every BVH on each update,
+    a group's at medium quality, cheaper than the top level's): the frames are those of the flat scene."""
+    import pets_usd.render.scene as scene_module
+    from pets_usd.render.scene import DYNAMIC_GROUP, STATIC_GROUP, SceneConfig, StageScene
+    from pets_usd.render.variant import activate_variant
+
+    path = stages.skinned_strip_stage(tmp_path / "strip.usda")
+    mi = activate_variant("auto")
+    stage = Usd.Stage.Open(str(path))
+    images = {}
+    for grouped in (True, False):
+        monkeypatch.setattr(scene_module, "_GROUP_DYNAMIC", grouped)
+        scene = StageScene(stage, SceneConfig(24, 16, 4), [0.0, 1.0, 2.0], mi)
+        name = scene.dynamic[0].name
+        assert scene.param_prefix[name] == (f"{DYNAMIC_GROUP}.{name}" if grouped else name)
+        assert all(scene.param_prefix[m.name].startswith(STATIC_GROUP + ".") for m in scene.meshes if m not in scene.dynamic)
+        scene.set_time(2.0)
+        images[grouped] = scene.render(seed=3)
+    np.testing.assert_allclose(images[True], images[False], atol=1e-4)
