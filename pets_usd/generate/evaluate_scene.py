@@ -6,15 +6,19 @@ asked not to, once with the default contact clean-up. Each motion is measured wi
 :mod:`pets_usd.model.locomotion` (moving fraction, path, planted paws, stride law, duty,
 glide, seams) and against its scene:
 
-- **stance within 3 cm**: share of stance (frame, paw) pairs whose sole is within
+- **stance within 3 cm**: share of stance (frame, paw) pairs whose sole (the paw joint less
+  its height above a flat sole, :func:`pets_usd.core.kinematics.legs.paw_sole_heights`, the
+  height the clean-up plants it at) is within
   :data:`STANCE_SURFACE_M` of the surface it stands on: the top of the closed object it is
   sunk into, else the highest upward-facing surface below it (the underside of furniture over
   a paw is never taken for its floor). Stance here is the locomotion
   module's body-relative speed rule alone (no height test, which would make the measure
   circular), with the body speed floored at a slow walk so standing paws count too.
 - **paw inside furniture**: share of frames with a paw joint (the paw's centre, 1.2 cm above
-  its sole) inside a closed object: an upward ray from it first meets a face from behind,
-  the test :class:`pets_usd.generate.scene_query.SceneQuery` uses for start spots.
+  its sole) inside a closed object: an upward ray from it first meets a face from behind
+  (the test :class:`pets_usd.generate.scene_query.SceneQuery` uses for start spots) and, where
+  the floor is under it (an object modelled open at the bottom, like a bed over the paw), most
+  horizontal rays do too.
 - **floating** (the paper's Chamfer(G_t P_limb, P_bg), :func:`pets_usd.generate.scene_metrics.motion_floating_error`),
   **penetration / paw floating** of the lowest paw (:func:`pets_usd.model.metrics.penetration_floating`),
   **APD** among the samples of a stage (:func:`pets_usd.model.metrics.apd`).
@@ -89,42 +93,89 @@ class ClipRecord:
         return d
 
 
-def _paws_inside(query, points: np.ndarray) -> np.ndarray:
-    """bool [N]: points [N, 3] inside a closed object (upward ray first meets a face from behind)."""
+# A point under an open-bottomed shell (a bed or cabinet modelled without its underside) has a
+# back face above it like a point inside a closed object; its four horizontal rays decide: inside
+# when at least this many first meet a face from behind (a majority vote of ray stabbing, as in
+# volumetric mesh repair, Nooruddin & Turk 2003; 3 of 4 leaves one open side, an open shelf).
+ENCLOSED_VOTES = 3
+
+
+def _first_faces(query, origins: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """First face [N] hit along ``direction`` from each origin (-1: none) and its distance [N]."""
+    locs, ray, tri = query.cast(origins, np.tile(direction, (len(origins), 1)))
+    dist = np.full(len(origins), np.inf)
+    face = np.full(len(origins), -1)
+    if len(ray):
+        d = (locs - origins[ray]) @ direction
+        order = np.lexsort((d, ray))
+        ray, tri, d = ray[order], tri[order], d[order]
+        first = np.r_[True, ray[1:] != ray[:-1]]
+        dist[ray[first]] = d[first]
+        face[ray[first]] = tri[first]
+    return face, dist
+
+
+def _enclosed(query, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """bool [N]: points [N, 3] inside a closed object, and the height [N] of the face above each (nan: none).
+
+    The scene's outward normals (:attr:`SceneQuery.normals`; a mesh's own winding may be flipped
+    part by part) tell a face met from behind. A point is a candidate when its upward ray first meets
+    an upward-facing face from behind; then its downward ray decides: nothing below (under the
+    floor) or a face met from behind (the object's underside) is inside; an upward-facing surface
+    below (the floor under a shelf, bed or cabinet modelled open at the bottom) leaves it to the
+    horizontal rays (:data:`ENCLOSED_VOTES`), so a paw on the floor under a bed is not inside it
+    while one inside a bottomless cabinet is.
+    """
     up = np.array([0.0, 1.0, 0.0])
-    if not len(points):
-        return np.zeros(0, dtype=bool)
-    tri = query.mesh.ray.intersects_first(points + up * 1e-4, np.tile(up, (len(points), 1)))
-    hit = tri >= 0
-    out = np.zeros(len(points), dtype=bool)
-    out[hit] = query.mesh.face_normals[tri[hit]] @ up > 0.2
-    return out
+    n = len(points)
+    inside = np.zeros(n, dtype=bool)
+    top = np.full(n, np.nan)
+    if not n:
+        return inside, top
+    normals = query.normals
+    o = np.asarray(points, dtype=np.float64) + up * 1e-4
+    face, dist = _first_faces(query, o, up)
+    hit = face >= 0
+    top[hit] = o[hit, 1] + dist[hit]
+    cand = np.flatnonzero(hit & (normals[np.maximum(face, 0)] @ up > 0.2))
+    if not len(cand):
+        return inside, top
+    below, _ = _first_faces(query, o[cand], -up)
+    closed = (below < 0) | (normals[np.maximum(below, 0)] @ -up > 0.2)
+    inside[cand[closed]] = True
+    open_ = cand[~closed]
+    if len(open_):
+        votes = np.zeros(len(open_), dtype=int)
+        for d in (np.array([1.0, 0, 0]), np.array([-1.0, 0, 0]), np.array([0, 0, 1.0]), np.array([0, 0, -1.0])):
+            f, _ = _first_faces(query, o[open_], d)
+            votes += (f >= 0) & (normals[np.maximum(f, 0)] @ d > 0.0)
+        inside[open_[votes >= ENCLOSED_VOTES]] = True
+    return inside, top
+
+
+def _paws_inside(query, points: np.ndarray) -> np.ndarray:
+    """bool [N]: points [N, 3] inside a closed object (:func:`_enclosed`)."""
+    return _enclosed(query, points)[0]
 
 
 def _support_under(query, points: np.ndarray) -> np.ndarray:
     """Height [N] of the surface each sole point [N, 3] stands on or is sunk into (nan: none).
 
-    A point inside a closed object (its upward ray first meets a face from behind) is sunk into
-    that face, the object's top; any other point stands on the highest upward-facing surface
-    below it, so the underside of a shelf, bed or table over a paw is never taken for its floor.
+    A point inside a closed object (:func:`_enclosed`) is sunk into the face above it, the
+    object's top; any other point stands on the highest upward-facing surface below it, so the
+    underside of a shelf, bed or table over a paw is never taken for its floor.
     """
     up = np.array([0.0, 1.0, 0.0])
     out = np.full(len(points), np.nan)
     if not len(points):
         return out
-    normals = query.mesh.face_normals
-    o = points + up * 1e-4
-    locs, ray, tri = query.mesh.ray.intersects_location(o, np.tile(up, (len(o), 1)), multiple_hits=True)
-    first = np.full(len(o), np.inf)
-    np.minimum.at(first, ray, locs[:, 1])
-    is_first = np.isclose(locs[:, 1], first[ray])
-    sunk = np.zeros(len(o), dtype=bool)
-    sunk[ray[is_first & (normals[tri] @ up > 0.2)]] = True
-    out[sunk] = first[sunk]
+    sunk, top = _enclosed(query, points)
+    out[sunk] = top[sunk]
     free = np.flatnonzero(~sunk)
     if len(free):
-        locs, ray, tri = query.mesh.ray.intersects_location(o[free], np.tile(-up, (len(free), 1)), multiple_hits=True)
-        keep = normals[tri] @ up > 0.2
+        o = np.asarray(points, dtype=np.float64)[free] + up * 1e-4
+        locs, ray, tri = query.cast(o, np.tile(-up, (len(free), 1)))
+        keep = query.normals[tri] @ up > 0.2
         best = np.full(len(free), -np.inf)
         np.maximum.at(best, ray[keep], locs[keep, 1])
         out[free] = np.where(np.isfinite(best), best, np.nan)
@@ -148,15 +199,17 @@ def measure_motion(name: str, root: np.ndarray, so3: np.ndarray, fps: float, tem
     """
     import torch
 
+    from pets_usd.core.kinematics.legs import leg_chains, paw_sole_heights
     from pets_usd.core.motion import Motion
     from pets_usd.generate.scene_metrics import motion_floating_error
     from pets_usd.model.metrics import penetration_floating
 
     sk = template.skeleton
-    paw_idx = list(sk.paw_joints)
+    legs = leg_chains(sk)
     paws = loco.paw_positions(root, so3, sk)  # [F, P, 3]
     f, p = paws.shape[:2]
-    sole = paws[..., 1] - sk.rest_positions[paw_idx, 1]
+    # each paw joint's height above its flat sole (a raised rest paw's is not its rest height), as the clean-up plants it
+    sole = paws[..., 1] - paw_sole_heights(sk, legs)
     flat = paws.reshape(-1, 3)
     soles = flat.copy()
     soles[:, 1] = sole.reshape(-1)

@@ -102,6 +102,57 @@ def test_paws_inside_a_box_are_inside_furniture():
     assert measure(beside, *standing()).inside_frames == 0
 
 
+def open_box(lo, hi, flip: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """A box without its bottom (a bed frame or a cabinet modelled open underneath); ``flip``: inward winding."""
+    pts, faces = box(lo, hi)
+    faces = faces[~np.isclose(pts[faces][..., 1], lo[1]).all(1)]
+    return pts, faces[:, ::-1] if flip else faces
+
+
+def scene_with(*meshes) -> SceneMesh:
+    scene = floor_scene()
+    pts, faces = scene.points, scene.faces
+    for bp, bf in meshes:
+        faces = np.concatenate([faces, bf + len(pts)])
+        pts = np.concatenate([pts, bp])
+    return SceneMesh(pts, faces)
+
+
+def test_a_paw_on_the_floor_under_an_open_bed_is_not_inside_it():
+    """A bed frame 30-75 cm up with no underside over the whole cat: an upward ray from a paw meets the
+    mattress from behind, as inside a closed box, but the paws stand on the floor in the open space under
+    it (the template cat in the real bedroom backs under its bed: 168 of its 724 stance paw-frames in one
+    sample were counted 70-75 cm deep in the bed)."""
+    bed = scene_with(open_box((-0.5, 0.3, -0.5), (0.5, 0.75, 0.5)))
+    rec = measure(bed, *standing())
+    assert rec.inside_frames == 0 and rec.stance_near == 160 and rec.penetration_cm == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_paws_inside_a_bottomless_cabinet_are_inside(flip):
+    """A cabinet down to the floor with no bottom face (either winding: the scene's outward normals decide)
+    around the cat: its walls enclose the paws, so they are inside it, sunk 50 cm under its top."""
+    cabinet = scene_with(open_box((-0.4, 0.0, -0.4), (0.4, 0.5, 0.4), flip=flip))
+    rec = measure(cabinet, *standing())
+    assert rec.inside_frames == 40 and rec.stance_near == 0
+
+
+def test_a_raised_rest_paw_is_measured_from_its_flat_sole():
+    """The template with its legs 25 % longer stands its hind paw joints 4.4 cm up in the rest pose (the
+    mesh follows the joints); standing on the floor its soles touch it (legs.paw_sole_heights, as the
+    clean-up plants them), not 3.2 cm under it, as the rest height of the paw joint would say."""
+    from tests.generate.test_any_cat import _legs_scaled
+    from pets_usd.core.kinematics.legs import raised_paws, leg_chains
+
+    cat = _legs_scaled(CAT, [1.25] * 4)
+    assert raised_paws(cat.skeleton, leg_chains(cat.skeleton)).tolist() == [False, False, True, True]
+    root, so3 = standing_start(cat.skeleton, np.eye(4))
+    root, so3 = np.repeat(root[None], 40, 0), np.repeat(so3[None], 40, 0)
+    rec = measure_motion("t", root, so3, 30.0, cat, SceneQuery(floor_scene(), cat.skeleton.body_length), floor_scene(),
+                         np.random.default_rng(0))
+    assert rec.stance_pairs == 160 and rec.stance_near == 160 and rec.inside_frames == 0
+
+
 def test_seams_are_measured_against_the_changes_inside_clips():
     fps, n = 30.0, 194  # seams at frames 64, 128 and 192 (a change at frame t needs frame t + 1)
     root, so3 = standing(n)
