@@ -54,7 +54,43 @@ def test_no_part_inside_furniture(skinned):
         assert depth.max() <= 0.01, (depth.max(), int(depth.argmax()), clip.motion.labels[int(depth.argmax())])
 
 
-def test_jumps_start_and_end_on_surfaces(jump_clip, skinned):
+@pytest.fixture(scope="module")
+def jump_room_mesh(jump_clip, tmp_path_factory):
+    """The jump clip's room as written to USD and read back: the geometry a user's renderer sees,
+    not the generator's furniture records."""
+    import trimesh
+
+    from pets_usd.synth.rooms import write_scene
+    from pets_usd.usd.scene import read_scene_geometry
+
+    scene = read_scene_geometry(write_scene(jump_clip[0], tmp_path_factory.mktemp("jump") / "room.usda"))
+    return trimesh.Trimesh(scene.points, scene.faces, process=False)
+
+
+def _first_hit_below(mesh, xz: np.ndarray, y_from: np.ndarray) -> np.ndarray:
+    """Height of the first surface straight below (x, y_from, z) [N], by casting rays on ``mesh``
+    (-inf where there is none)."""
+    origins = np.c_[xz[:, 0], y_from, xz[:, 1]]
+    locations, ray, _ = mesh.ray.intersects_location(origins, np.tile([0.0, -1.0, 0.0], (len(xz), 1)),
+                                                     multiple_hits=True)
+    out = np.full(len(xz), -np.inf)
+    for k in range(len(xz)):
+        y = locations[ray == k, 1]
+        y = y[y <= y_from[k] + 1e-9]
+        if len(y):
+            out[k] = y.max()
+    return out
+
+
+CONTACT_M = 0.01  # a paw within 1 cm of a surface stands on it (the corpus's stance bar)
+CLEARANCE_M = 0.1  # nothing within 10 cm above a landed paw: it is on the top of what it landed on
+
+
+def test_jumps_start_and_end_on_surfaces(jump_clip, skinned, jump_room_mesh):
+    """Checked against the room as written to USD (ray casts), not the generator's support heights:
+    each jump takes off and lands with all four paws on a surface they stand on top of, and its
+    flight, the frames with no paw within 1 cm of the surface below it, is ballistic (g = 9.81):
+    the root falls at g and keeps its horizontal speed."""
     room, clip = jump_clip
     verts, probe = skinned[-1][2], skinned[-1][3]
     labels = np.array(clip.motion.labels)
@@ -62,16 +98,29 @@ def test_jumps_start_and_end_on_surfaces(jump_clip, skinned):
     starts = np.flatnonzero(jump & ~np.r_[False, jump[:-1]])
     ends = np.flatnonzero(jump & ~np.r_[jump[1:], False])
     assert len(starts) == 2 and {labels[starts[0]], labels[starts[1]]} == set(JUMP_BEHAVIOURS)
-    soles = sole_heights(verts, probe)
+    soles = sole_heights(verts, probe)  # [T, 4], from the skinned mesh
+    feet = clip.keys.feet[..., [0, 2]]  # [T, 4, 2] paw positions on the ground plane
+    T = len(labels)
+    below = _first_hit_below(jump_room_mesh, feet.reshape(-1, 2), soles.reshape(-1) + 0.005).reshape(T, 4)
+    above = _first_hit_below(jump_room_mesh, feet.reshape(-1, 2), soles.reshape(-1) + CLEARANCE_M).reshape(T, 4)
+    airborne = (soles - below > CONTACT_M).all(1)
+    root = clip.motion.root_translation
+    fps = clip.motion.fps
     heights = []
     for a, b in zip(starts, ends):
-        for f in (a, b):
-            xz = clip.keys.feet[f][:, [0, 2]]
-            surf = support_height(room, xz, below=soles[f] + 0.005)
-            assert clip.keys.contact[f].all()
-            assert np.abs(soles[f] - surf).max() <= 0.01
+        for f in (a, b):  # take-off and landing: every paw on a surface, on top of it
+            assert (np.abs(soles[f] - below[f]) <= CONTACT_M).all(), (f, soles[f], below[f])
+            assert np.allclose(above[f], below[f]), (f, above[f], below[f])
         heights.append(soles[b].mean() - soles[a].mean())
-        assert np.isnan(clip.keys.support[a:b]).any()  # really airborne in between
+        flight = np.flatnonzero(airborne[a:b + 1]) + a
+        assert len(flight) >= 4 and np.all(np.diff(flight) == 1), flight  # one flight, at least 4 frames
+        # inside the flight (each second difference over three airborne frames): free fall. Only
+        # gravity acts, so the centre of mass falls at g at a constant horizontal speed; the root may
+        # sit off it while the trunk turns, which adds omega^2 r: 0.1 m turning at 1 rad/s gives
+        # 0.1 m/s^2, about 1 % of g, the allowance on every axis.
+        acc = np.diff(root[flight], 2, axis=0) * fps**2
+        assert np.abs(acc[:, 1] + G).max() <= 0.01 * G, acc[:, 1]
+        assert np.abs(acc[:, [0, 2]]).max() <= 0.01 * G, acc[:, [0, 2]]
     assert heights[0] > 0.2 and heights[1] < -0.2  # up onto furniture, then down
 
 
