@@ -16,8 +16,8 @@ Baselines, both built for real:
 
 The frozen pose must fail the movement check and the replayed walks must pass it in their own
 rooms (so the bar is one real cat motion clears). The model must pass it and fit the scene no
-worse than the replay does. The shipped checkpoint predates the issue-13 retrain and fails
-today; that test is a strict xfail, so it turns red the moment the model passes.
+worse than the replay does. The shipped checkpoint fails it today on the moving fraction alone;
+that test is a strict xfail, so it turns red the moment the model passes.
 """
 
 from __future__ import annotations
@@ -34,9 +34,10 @@ POOL = 4  # training clips to replay from
 
 # Issue 13's raw-output bars ("Must show", raw output moves like the data).
 MOVING_BAND = (0.7, 1.3)  # x the ground truth's moving fraction
-# The training corpus moves in about 50 % of its frames (issue 13, measured on the corpus that
-# trained the shipped checkpoint; the corpus is not shipped, so its figure is the reference).
-GT_MOVING_FRACTION = 0.50
+# The held-out ground truth moves in 28.7 % of its frames (32 clips of the 4 held-out rooms of the
+# corpus that trained the shipped checkpoint, `pets-usd eval-scene --reference`; issue 13 quoted
+# about 50 % for an earlier corpus). The corpus is not shipped, so its figure is the reference.
+GT_MOVING_FRACTION = 0.287
 MIN_MEDIAN_PATH_M_PER_10S = 1.0
 MIN_LAW_SHARE = 0.8  # runs whose stride is within 0.67-1.5x of 2.3 Fr^0.3
 MAX_GLIDE_SHARE = 0.05
@@ -188,8 +189,6 @@ def test_frozen_start_pose_fails_the_movement_check(raw, template):
     assert any(f.startswith("no locomotion run") for f in failures), failures
 
 
-@pytest.mark.xfail(strict=True, reason="synth defect found at the end of the session: the procedural walks replayed in "
-                   "their own rooms have 93.7 % of stance paws within 3 cm (bar 95 %) since the turned-furniture corpus")
 def test_training_walks_pass_the_movement_check_in_their_own_rooms(pool):
     """The bar is one real cat motion clears: the procedural walks and trots, where they were made."""
     records = [r for _, r in pool]
@@ -215,7 +214,9 @@ def test_replay_baseline_is_the_nearest_clip_moved_to_the_start(raw, pool):
     assert step(rep.root) == pytest.approx(step(clip.root[: rep.num_frames]), rel=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13: the retrained checkpoint moves (2.5 m per 10 s) and steps in its first clip, but chained raw clips stop stepping after the first; see README")
+@pytest.mark.xfail(strict=True, reason="issue 13: the session-4 checkpoint steps (planted paws, stride law and glide pass here) "
+                   "but starts slowly from a stand: moving fraction 0.14 over these 4 x 6 s against the band 0.20-0.37 "
+                   "(over 32 x 10 s in held-out rooms it moves 0.47, above the band); see README")
 def test_raw_model_moves_and_beats_both_baselines(raw, pool, template):
     model = [_measure("model", m, scene, query, template) for m, scene, query in raw]
     replays = [_measure("replay", replay(nearest(pool, m)[0], m.root[0], m.num_frames), scene, query, template)
