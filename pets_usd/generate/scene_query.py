@@ -9,6 +9,7 @@ part of a big stage builds only the tiles the pet visits.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -119,6 +120,16 @@ def outward_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return normals
 
 
+@lru_cache(maxsize=1)
+def _template_paws() -> np.ndarray:
+    """Ground points [4, 3] of the template cat's standing paws (:func:`pets_usd.core.kinematics.legs.rest_ground_points`)."""
+    from pets_usd.core.kinematics.legs import leg_chains, rest_ground_points
+    from pets_usd.core.species.quad import quad_skeleton
+
+    tpl = quad_skeleton()
+    return rest_ground_points(tpl, leg_chains(tpl))
+
+
 class SceneQuery:
     """Ray and surface queries over a :class:`SceneMesh` (canonical frame).
 
@@ -219,12 +230,18 @@ class SceneQuery:
         # Room along the body: horizontal rays at mid-height along and across the heading.
         mid = np.array([p[0], h + 0.5 * self.height, p[2]])
         dirs = np.stack([fwd, -fwd, side, -side])
-        reach = np.array([half, half, 0.08, 0.08])
+        scale = self.body_length / CAT_BODY_LENGTH
+        # across the body: the template's 8 cm (its mesh is 8.9 cm half-wide), scaled to this body
+        reach = np.array([half, half, 0.08 * scale, 0.08 * scale])
         hits = self._first_hits(np.tile(mid, (4, 1)), dirs, float(reach.max()))
         if (hits < reach).any():
             return StartCheck(False, h, "too close to an obstacle for the pet's body")
-        # Support under the paws: the whole footprint must stand on the same surface.
-        foot = np.array([p[0], h, p[2]]) + np.array([[0.6 * half], [-0.6 * half]]) * fwd
+        # Support under the paws: the whole footprint must stand on the same surface: the body's
+        # line and the four paws where a pet stands (the template's rest wrists and ankles,
+        # legs.rest_ground_points, scaled to this body), a paw beside the line included.
+        paws = _template_paws() * scale  # [4, 3]: x across, z along the body
+        foot = np.array([p[0], h, p[2]]) + np.concatenate([np.array([[0.6 * half], [-0.6 * half]]) * fwd,
+                                                           paws[:, :1] * side + paws[:, 2:] * fwd])
         under = self.support_height(foot[:, [0, 2]], foot[:, 1] + tolerance)
         if not np.isfinite(under).all() or (np.abs(under - h) > 0.03).any():
             return StartCheck(False, h, "the pet's footprint does not fit on the surface")
