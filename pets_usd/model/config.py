@@ -104,11 +104,12 @@ class ModelConfig:
     skate_weight: float = 1.0
     stance_speed_m_s: float = 0.1  # a ground-truth paw slower than this (body units) stands
     # chained clips start where the last one ended, so a sampled clip may start off its surface;
-    # in training a share of windows starts (with its history) this far off (s.d., metres x body
-    # scale) and eases back onto the ground truth over start_height_ramp_frames, so the model learns
-    # to return to the surface instead of carrying the error on (raw chained root height drifted
-    # 2 cm down over 10 s before; see pets_usd.data.augment.start_height_offset)
-    start_height_noise_m: float = 0.02
+    # in training each window can start (with its history) this far off (s.d., metres x body
+    # scale) and ease back onto the ground truth over start_height_ramp_frames
+    # (pets_usd.data.augment.start_height_offset). Off by default: a checkpoint trained with 0.02
+    # (and 44 more jump-up clips) did worse on whole shots than the shipped one (held-out rooms,
+    # cleaned: stance within 3 cm 0.89 vs 0.94, paw inside furniture 9.6 % vs 6.4 %; see README)
+    start_height_noise_m: float = 0.0
     start_height_ramp_frames: int = 16
     # ablation switches (paper Table 1)
     use_cdd: bool = True  # False: "w/o floating loss"

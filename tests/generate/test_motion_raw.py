@@ -214,9 +214,9 @@ def test_replay_baseline_is_the_nearest_clip_moved_to_the_start(raw, pool):
     assert step(rep.root) == pytest.approx(step(clip.root[: rep.num_frames]), rel=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13: the session-4 checkpoint steps (planted paws, stride law and glide pass here) "
-                   "but starts slowly from a stand: moving fraction 0.14 over these 4 x 6 s against the band 0.20-0.37 "
-                   "(over 32 x 10 s in held-out rooms it moves 0.47, above the band); see README")
+@pytest.mark.xfail(strict=True, reason="issue 13: the shipped checkpoint steps (planted paws, stride law and glide pass here) "
+                   "but starts slowly from a stand: moving fraction 0.11 and median path 0.81 m per 10 s over these 4 x 6 s "
+                   "(band 0.20-0.37, >= 1 m); over 32 x 10 s in held-out rooms it moves 0.38 and 2.1 m; see README")
 def test_raw_model_moves_and_beats_both_baselines(raw, pool, template):
     model = [_measure("model", m, scene, query, template) for m, scene, query in raw]
     replays = [_measure("replay", replay(nearest(pool, m)[0], m.root[0], m.num_frames), scene, query, template)
