@@ -21,31 +21,25 @@ TILE_FACES = 200_000  # above this many triangles, ray structures are built per 
 TILE_TARGET = 50_000  # about this many triangles per tile (tiles are at least 1 m square)
 
 
+def _bin_tiles(points: np.ndarray, faces: np.ndarray, target: int | None = None, min_size: float = 1.0) -> dict:
+    """The arrays of :class:`_Tiles` (:func:`pets_usd.core.geometry.xz_grid.bin_faces`)."""
+    from pets_usd.core.geometry.xz_grid import bin_faces
+
+    return bin_faces(points, faces, per_cell=TILE_TARGET if target is None else target, min_size=min_size)
+
+
 class _Tiles:
     """Faces binned into square x/z tiles (a face in every tile its x/z bounds overlap), with a
     trimesh (and its ray structure) per tile made on first use."""
 
-    def __init__(self, points: np.ndarray, faces: np.ndarray, target: int | None = None, min_size: float = 1.0):
+    def __init__(self, points: np.ndarray, faces: np.ndarray, target: int | None = None, min_size: float = 1.0,
+                 binned: dict | None = None):
         import trimesh  # noqa: F401  (imported here so tiles build without a later import cost)
 
         self.points, self.faces = points, faces
-        tri_xz = points[faces][:, :, [0, 2]]
-        lo, hi = tri_xz.min(1), tri_xz.max(1)
-        self.origin = lo.min(0)
-        extent = np.maximum(hi.max(0) - self.origin, 1e-6)
-        target = TILE_TARGET if target is None else target
-        self.size = max(min_size, float(np.sqrt(extent[0] * extent[1] * target / max(len(faces), 1))))
-        i0 = np.floor((lo - self.origin) / self.size).astype(np.int64)
-        i1 = np.floor((hi - self.origin) / self.size).astype(np.int64)
-        self.shape = i1.max(0) + 1
-        span = i1 - i0 + 1
-        count = span[:, 0] * span[:, 1]
-        face = np.repeat(np.arange(len(faces)), count)
-        local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-        tile = (i0[face, 0] + local % span[face, 0]) * self.shape[1] + (i0[face, 1] + local // span[face, 0])
-        order = np.argsort(tile, kind="stable")
-        self.face_ids = face[order]
-        self.ptr = np.searchsorted(tile[order], np.arange(self.shape[0] * self.shape[1] + 1))
+        b = binned if binned is not None else _bin_tiles(points, faces, target, min_size)
+        self.origin, self.size, self.shape = b["origin"], float(b["size"]), b["shape"]
+        self.face_ids, self.ptr = b["face_ids"], b["ptr"]
         self._meshes: dict[int, tuple] = {}
 
     def of(self, xz: np.ndarray) -> np.ndarray:
@@ -84,23 +78,22 @@ class StartCheck:
     problem: str = ""
 
 
-def outward_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Unit face normals [F, 3] (zero for degenerate faces), each closed part's turned outwards.
-
-    Scenes come wound either way (a box authored counter-clockwise from inside faces in). The
-    faces are split into parts that share vertices; a part enclosing a negative signed volume
-    is wound inwards and its normals are flipped. Open parts (a floor plane) enclose no volume
-    and keep their winding.
-    """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
+def _unit_normals(points: np.ndarray, faces: np.ndarray):
+    """(triangles [F, 3, 3], cross products [F, 3], their norms [F], unit normals [F, 3] as wound)."""
     tri = points[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     norm = np.linalg.norm(cross, axis=1)
-    normals = cross / np.maximum(norm, 1e-300)[:, None]
+    return tri, cross, norm, cross / np.maximum(norm, 1e-300)[:, None]
+
+
+def inward_faces(points: np.ndarray, faces: np.ndarray, _parts=None) -> np.ndarray:
+    """Bool [F]: the faces of closed parts wound inwards (see :func:`outward_normals`)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    tri, cross, norm, _ = _parts if _parts is not None else _unit_normals(points, faces)
     if len(faces) == 0:
-        return normals
+        return np.zeros(0, dtype=bool)
     # parts: connected components of the vertex graph (edges v0-v1, v1-v2 of every face)
     a = np.concatenate([faces[:, 0], faces[:, 1]])
     b = np.concatenate([faces[:, 1], faces[:, 2]])
@@ -116,8 +109,46 @@ def outward_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     vol = (np.bincount(part, det) - np.einsum("ij,ij->i", centre, sum_cross)) / 6.0
     area = np.bincount(part, 0.5 * norm)
     inward = vol < -1e-3 * area ** 1.5
-    normals[inward[part]] *= -1.0
+    return inward[part]
+
+
+def outward_normals(points: np.ndarray, faces: np.ndarray, inward: np.ndarray | None = None) -> np.ndarray:
+    """Unit face normals [F, 3] (zero for degenerate faces), each closed part's turned outwards.
+
+    Scenes come wound either way (a box authored counter-clockwise from inside faces in). The
+    faces are split into parts that share vertices; a part enclosing a negative signed volume
+    is wound inwards and its normals are flipped. Open parts (a floor plane) enclose no volume
+    and keep their winding. ``inward``: :func:`inward_faces` when already known (e.g. cached).
+    """
+    parts = _unit_normals(points, faces)
+    normals = parts[3]
+    if len(faces) == 0:
+        return normals
+    flip = inward_faces(points, faces, parts) if inward is None else np.asarray(inward, dtype=bool)
+    normals[flip] *= -1.0
     return normals
+
+
+class _Structures:
+    """What every :class:`SceneQuery` of one scene shares: the trimesh (and its ray structure), the
+    tiles (and theirs), the outward normals and the support faces. Built once per scene object
+    (:func:`pets_usd.usd.scene_cache.scene_memo`); the arrays that are slow to build (which faces
+    are wound inwards, the tile binning) are also stored with the scene cache's entry on disk."""
+
+    def __init__(self, scene: SceneMesh):
+        import trimesh
+
+        from pets_usd.usd.scene_cache import derived_arrays
+
+        self.mesh = trimesh.Trimesh(scene.points, scene.faces, process=False)
+        self.tiles = None
+        if len(scene.faces) > TILE_FACES:
+            binned = derived_arrays(scene, f"tiles-{TILE_TARGET}-1", lambda s: _bin_tiles(s.points, s.faces))
+            self.tiles = _Tiles(scene.points, scene.faces, binned=binned)
+        inward = derived_arrays(scene, "inward-1", lambda s: {"inward": inward_faces(s.points, s.faces)})["inward"]
+        self.normals = outward_normals(scene.points, scene.faces, inward)
+        self.normals.setflags(write=False)
+        self.support = np.flatnonzero(self.normals @ UP > 0.8)
 
 
 @lru_cache(maxsize=1)
@@ -133,6 +164,9 @@ def _template_paws() -> np.ndarray:
 class SceneQuery:
     """Ray and surface queries over a :class:`SceneMesh` (canonical frame).
 
+    Queries of one scene object share their ray structures and normals: a second query (another
+    pet, another generation on an unchanged stage) builds none of them again.
+
     Args:
         scene: the scene triangles.
         body_length: the pet's nose-to-tail-base length (metres); sets clearance volumes.
@@ -140,15 +174,20 @@ class SceneQuery:
     """
 
     def __init__(self, scene: SceneMesh, body_length: float = CAT_BODY_LENGTH, height: float = 0.33):
-        import trimesh
+        from pets_usd.usd.scene_cache import scene_memo
 
         self.scene = scene
-        self.mesh = trimesh.Trimesh(scene.points, scene.faces, process=False)
-        self._tiles = _Tiles(scene.points, scene.faces) if len(scene.faces) > TILE_FACES else None
+        memo = scene_memo(scene)
+        slot = ("scene_query", len(scene.faces) > TILE_FACES, TILE_TARGET)
+        shared = memo.get(slot)
+        if shared is None:
+            shared = memo[slot] = _Structures(scene)
+        self.mesh = shared.mesh
+        self._tiles = shared.tiles
         self.body_length = body_length
         self.height = height
-        self.normals = outward_normals(scene.points, scene.faces)  # unit face normals [F, 3]
-        self._support = np.flatnonzero(self.normals @ UP > 0.8)
+        self.normals = shared.normals  # unit face normals [F, 3], read-only
+        self._support = shared.support
 
     def cast(self, origins: np.ndarray, directions: np.ndarray, max_distance: float = np.inf):
         """Every hit of each ray: (locations [H, 3], ray index [H], face index [H]), like trimesh's

@@ -26,4 +26,4 @@ def to_numpy_if(t, was_numpy: bool):
     """Return ``t`` as a numpy array when the caller passed numpy."""
     return t.detach().cpu().numpy() if was_numpy else t
 
-__all__ = ["as_torch", "chamfer", "dual_quaternion", "mesh", "rotations", "se3", "to_numpy_if"]
+__all__ = ["as_torch", "chamfer", "dual_quaternion", "mesh", "rotations", "se3", "to_numpy_if", "xz_grid"]
