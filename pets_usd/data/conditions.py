@@ -112,15 +112,142 @@ def sample_surface(points: np.ndarray, faces: np.ndarray, count: int, rng: np.ra
     """Area-weighted uniform samples [count, 3] on triangles."""
     tri = points[faces]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    return _sample_weighted(lambda pick: tri[pick], _area_weights(area), count, rng)
+
+
+def _area_weights(area: np.ndarray) -> np.ndarray:
+    """The cumulative distribution [F] of picking each triangle, area-weighted: what
+    ``Generator.choice(F, p=area / area.sum())`` searches (its ``p.cumsum()`` normalised by the last
+    value), made once for several draws."""
     total = area.sum()
     if not total > 0:
         raise ValueError("scene triangles have no area")
-    pick = rng.choice(len(tri), size=count, p=area / total)
+    cdf = (area / total).cumsum()
+    cdf /= cdf[-1]
+    return cdf
+
+
+def _sample_weighted(triangles, cdf: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """``count`` points on triangles drawn by the distribution ``cdf`` (``triangles(pick) -> [count, 3, 3]``).
+
+    The picks are ``Generator.choice``'s with the same probabilities (one uniform draw a pick,
+    searched in the distribution), so the draws are the same as with it.
+    """
+    pick = cdf.searchsorted(rng.random(count), side="right")
     u, v = rng.random(count), rng.random(count)
     flip = u + v > 1
     u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    t = tri[pick]
+    t = triangles(pick)
     return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+
+
+class _ScenePrep:
+    """What :func:`build_conditions` needs of a scene whatever the start: per-face areas, the vertices'
+    x/z and an x/z grid of the faces. Made once per scene object (kept with it, see
+    :func:`pets_usd.usd.scene_cache.scene_memo`; the areas and the grid are also stored with the scene
+    cache's entry), so chained clips on one scene share it. Every value is computed as the per-crop
+    functions (:func:`crop_near`, :func:`sample_background`, :func:`distance_to_scene`) compute it,
+    so the conditions are bit-identical to theirs."""
+
+    def __init__(self, scene: SceneMesh):
+        from pets_usd.usd.scene_cache import derived_arrays
+
+        self.points, self.faces = scene.points, scene.faces
+        self.area = derived_arrays(scene, "face-area-1", _face_areas)["area"]
+        self.columns = [np.ascontiguousarray(scene.faces[:, k]) for k in range(3)]
+        self.xz = np.ascontiguousarray(scene.points[:, [0, 2]])
+        self._scene = scene
+        self._grid = None
+
+    @staticmethod
+    def of(scene: SceneMesh) -> "_ScenePrep":
+        from pets_usd.usd.scene_cache import scene_memo
+
+        memo = scene_memo(scene)
+        prep = memo.get("conditions")
+        if prep is None or prep.points is not scene.points or prep.faces is not scene.faces:
+            prep = memo["conditions"] = _ScenePrep(scene)
+        return prep
+
+    @property
+    def grid(self) -> dict:
+        if self._grid is None:
+            from pets_usd.usd.scene_cache import derived_arrays
+
+            self._grid = derived_arrays(self._scene, "face-grid-1", _nearest_face_grid)
+        return self._grid
+
+    def crop(self, centre: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """(face ids [K] of :func:`crop_near`'s triangles, in its order; their mask [F], None when the
+        crop falls back to every face)."""
+        delta = self.xz - centre[[0, 2]]
+        near = np.einsum("ij,ij->i", delta, delta) < radius * radius
+        f0, f1, f2 = self.columns
+        keep = near[f0] | near[f1] | near[f2]
+        ids = np.flatnonzero(keep)
+        return (ids, keep) if len(ids) else (np.arange(len(self.faces)), None)
+
+    def background(self, ids: np.ndarray, centre: np.ndarray, config: "ConditionConfig", scale: float,
+                   rng: np.random.Generator) -> np.ndarray:
+        """:func:`sample_background` over the faces ``ids`` (same draws, same values)."""
+        cdf = _area_weights(self.area[ids])
+        tri = lambda pick: self.points[self.faces[ids[pick]]]  # noqa: E731
+        n_near = int(round(config.n_bg * config.near_share))
+        if n_near == 0:
+            return _sample_weighted(tri, cdf, config.n_bg, rng)
+        cand = _sample_weighted(tri, cdf, 8 * n_near, rng)
+        d = cand[:, [0, 2]] - centre[[0, 2]]
+        near = cand[np.einsum("ij,ij->i", d, d) < (config.near_radius * scale) ** 2][:n_near]
+        return np.concatenate([near, _sample_weighted(tri, cdf, config.n_bg - len(near), rng)])
+
+    def distance(self, ids: np.ndarray, mask: np.ndarray | None, query: np.ndarray) -> np.ndarray:
+        """:func:`distance_to_scene` from ``query`` [N, 3] to the faces ``ids`` (``mask`` [F] or None:
+        all), computed on only the faces near enough to hold the nearest point: an upper bound from
+        the faces in the query's grid cell and its neighbours, then every face whose x/z bounds come
+        within it."""
+        from pets_usd.core.geometry.xz_grid import cells_in_box
+
+        grid = self.grid
+        out = []
+        for q in np.atleast_2d(query):
+            d = np.inf
+            for reach in (0.0, float(grid["size"])):  # an upper bound from the nearest faces
+                cand = self._faces_in(cells_in_box(grid, q[[0, 2]] - reach, q[[0, 2]] + reach), mask)
+                if len(cand):
+                    d = distance_to_scene(self.points, self.faces[cand], q[None])[0]
+                    break
+            if np.isfinite(d):  # every face nearer than d overlaps this box
+                reach = d * (1 + 1e-9) + 1e-9
+                cand = self._faces_in(cells_in_box(grid, q[[0, 2]] - reach, q[[0, 2]] + reach), mask)
+                out.append(distance_to_scene(self.points, self.faces[cand], q[None])[0])
+            else:  # nothing near: all of them
+                out.append(distance_to_scene(self.points, self.faces[ids], q[None])[0])
+        return np.array(out)
+
+    def _faces_in(self, cells: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+        ptr, face_ids = self.grid["ptr"], self.grid["face_ids"]
+        got = [face_ids[ptr[c]:ptr[c + 1]] for c in cells.tolist() if ptr[c + 1] > ptr[c]]
+        if not got:
+            return np.zeros(0, dtype=np.int64)
+        faces = np.unique(np.concatenate(got))
+        return faces if mask is None else faces[mask[faces]]
+
+
+def _face_areas(scene: SceneMesh) -> dict:
+    tri = scene.points[scene.faces]
+    return {"area": 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)}
+
+
+def _nearest_face_grid(scene: SceneMesh) -> dict:
+    """x/z cells of about 500 faces (0.1 m at least, 512 along the longer side at most)."""
+    from pets_usd.core.geometry.xz_grid import bin_faces
+
+    if len(scene.faces) == 0:
+        return bin_faces(scene.points, scene.faces, size=1.0)
+    lo, hi = scene.points[:, [0, 2]].min(0), scene.points[:, [0, 2]].max(0)
+    extent = np.maximum(hi - lo, 1e-6)
+    size = max(0.1, float(np.sqrt(extent[0] * extent[1] * 500 / len(scene.faces))), float(extent.max()) / 512)
+    return bin_faces(scene.points, scene.faces, size=size)
 
 
 def crop_near(scene: SceneMesh, centre: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
@@ -206,12 +333,13 @@ def build_conditions(scene: SceneMesh, start_pose: np.ndarray, template: CatTemp
     """
     rng = rng or np.random.default_rng(0)
     frame = start_frame(start_pose)
-    pts, faces = crop_near(scene, start_pose[:3, 3], config.radius)
+    prep = _ScenePrep.of(scene)
+    ids, mask = prep.crop(start_pose[:3, 3], config.radius)  # crop_near's triangles
     s = float(template.skeleton.body_scale) if config.body_units else 1.0
-    world_bg = sample_background(pts, faces, start_pose[:3, 3], config, s, rng)
+    world_bg = prep.background(ids, start_pose[:3, 3], config, s, rng)
     inv = invert_rigid(frame)
     centre_world = transform_points(start_pose, body_centre(template)[None])
-    d_fg = distance_to_scene(pts, faces, centre_world)
+    d_fg = prep.distance(ids, mask, centre_world)
     goal_local = np.zeros(3) if goal is None else transform_points(inv, np.asarray(goal, dtype=np.float64)[None])[0]
     out = {
         "p_bg": (transform_points(inv, world_bg) / s).astype(np.float32),
