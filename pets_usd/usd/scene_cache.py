@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import weakref
 from collections import OrderedDict
 from pathlib import Path
 from typing import Callable
@@ -37,6 +38,7 @@ _VERSION = "1"
 MEMORY_SCENES = 2
 _MEMORY: OrderedDict[str, SceneMesh] = OrderedDict()
 _KEY = "stage_key"
+_MEMOS: dict[int, dict] = {}  # id(scene) -> what is derived from it, dropped with the scene
 
 
 def cache_dir() -> Path:
@@ -69,7 +71,12 @@ def scene_memo(scene: SceneMesh) -> dict:
     Builders put their results under their own names, e.g. ``scene_memo(scene).get("ray")``; the
     scene's points and faces must not be changed in place after anything is derived from them.
     """
-    return scene.__dict__.setdefault("_memo", {})
+    key = id(scene)
+    memo = _MEMOS.get(key)
+    if memo is None:  # kept beside the object, not in it: a pickled or copied scene carries none of it
+        memo = _MEMOS[key] = {}
+        weakref.finalize(scene, _MEMOS.pop, key, None)
+    return memo
 
 
 def scene_cache_key(scene: SceneMesh) -> str | None:

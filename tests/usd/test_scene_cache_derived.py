@@ -122,3 +122,19 @@ def test_scenes_not_read_through_the_cache_write_nothing(tmp_path, cache):
     scene = SceneMesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, 1]]), np.array([[0, 2, 1]]))
     SceneQuery(scene)
     assert scene_cache_key(scene) is None and not cache.exists()
+
+
+def test_a_scene_with_ray_structures_still_pickles_and_its_memo_goes_with_it(tmp_path, cache):
+    import gc
+    import pickle
+
+    path = _room(tmp_path / "room.usda", 0.5)
+    scene, _ = cached_scene_geometry(Usd.Stage.Open(str(path)))
+    _top(SceneQuery(scene))  # builds the ray structure (not picklable)
+    copy = pickle.loads(pickle.dumps(scene))
+    np.testing.assert_array_equal(copy.points, scene.points)
+    assert scene_cache_key(copy) is None
+    n = len(scene_cache._MEMOS)
+    del copy
+    gc.collect()
+    assert len(scene_cache._MEMOS) == n - 1
