@@ -80,9 +80,22 @@ class ImportedMesh:
     extra: dict = field(default_factory=dict)
 
 
+def _is_trimesh_placeholder(mat) -> bool:
+    """Whether ``mat`` is the material trimesh makes up for a file that has UVs and none of its
+    own (``trimesh.visual.material.empty_material``: its 2x2 sRGB 100 image; a PLY, for one,
+    cannot name a material). Written out, it would darken the whole mesh to albedo 0.05."""
+    from trimesh.visual.material import SimpleMaterial, color_image
+
+    image = getattr(mat, "image", None)
+    if not isinstance(mat, SimpleMaterial) or image is None:
+        return False
+    arr = np.asarray(image)
+    return arr.shape == np.asarray(color_image()).shape and bool((arr == np.asarray(color_image())).all())
+
+
 def _material_from_trimesh(visual, name: str) -> MaterialInfo | None:
     mat = getattr(visual, "material", None)
-    if mat is None:
+    if mat is None or _is_trimesh_placeholder(mat):
         return None
     info = MaterialInfo(name=getattr(mat, "name", None) or name)
     image = None

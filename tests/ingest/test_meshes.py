@@ -151,3 +151,19 @@ def test_obj_with_mtl_texture(tmp_path):
     files = [s.GetInput("file").Get() for s in shaders if s.GetIdAttr().Get() == "UsdUVTexture"]
     assert files and (tmp_path / files[0].path).is_file()
     assert _errors(out) == []
+
+
+def test_uv_mesh_without_a_material_gets_no_made_up_material(tmp_path):
+    """A PLY with UVs and no texture (the Van Gogh room is one) must not bind trimesh's placeholder
+    (a 2x2 sRGB 100 image x 0.4: albedo 0.05 everywhere)."""
+    import trimesh
+
+    from pets_usd.ingest.meshes import load_mesh_file
+
+    box = trimesh.creation.box()
+    uv = np.random.default_rng(0).random((len(box.vertices), 2))
+    box.visual = trimesh.visual.TextureVisuals(uv=uv)
+    path = tmp_path / "uv_only.ply"
+    box.export(path)
+    (mesh,) = load_mesh_file(path)
+    assert mesh.uvs is not None and mesh.material is None
