@@ -34,17 +34,30 @@ SAMPLES, SECONDS, SEED = 3, 6.0, 1
 WITHIN_3CM = 0.95
 INSIDE_FRAMES = 0.02
 RATIO = (0.7, 1.3)
-# Cells that miss the contact lines with the shipped checkpoint (measured 2026-12-15 with
-# evaluate_scene.measure_motion; see the report). Most of them miss because that measure takes a
-# paw's sole at its rest height (wrong for a rest paw off the ground: the long, mixed and stretch
-# legs) and looks for the surface up to 30 cm above the sole (a bed frame over a paw beside it);
-# with legs.paw_sole_heights and the support below the shoulder/hip they pass but stretch and
-# Lab4D/procedural. Any other cell failing is a regression.
-FAILING_TODAY = ({f"{cat} / {room}" for cat in ("legs +25 %", "legs +-25 % per leg", "rigged stretch") for room in ROOMS}
-                 | {"template 0.45 m / bedroom", "scaled 0.3 m / bedroom", "scaled 0.8 m / bedroom",
-                    "legs -25 % / bedroom", "Lab4D cat / procedural",
-                    # retrained checkpoint (17:06): 0.935 within 3 cm, 0.201 of frames with a paw inside
-                    "rigged mid-stride / bedroom"})
+# Cells that miss the contact lines with the shipped checkpoint (session 3) and the 3/4 chain stride,
+# measured 2026-12-21 with evaluate_scene.measure_motion (stance within 3 cm, share of frames with a
+# paw inside furniture). The clean-up moves the root and the paws vertically only:
+FAILING_TODAY = {
+    # (0.849, 0.000): the template's joint angles on legs of unequal length: the short legs' paws slide
+    # and hang 10 cm up while the long legs carry the body; needs retargeting, not a clean-up
+    "legs +-25 % per leg / bedroom",
+    # (0.993, 0.096): a fore paw planted through a furniture leg for 52 frames of one sample; a paw
+    # that goes sideways into furniture is not undone by any vertical move
+    "rigged mid-stride / bedroom",
+    # (0.995, 0.035): a fore paw stepping into the side of furniture in each sample, as above
+    "scaled 0.3 m / bedroom",
+}
+# Cells whose raw moving fraction or stride is outside 0.7-1.3x the template's (same measurement;
+# ratios moving, stride). In the procedural room the template cat does not move with these seeds
+# (moving fraction 0.000, no stride): no cell there has a ratio.
+RATIO_FAILING_TODAY = {
+    "scaled 0.8 m / bedroom",  # moves more: 1.66, 1.11
+    "legs +25 % / bedroom",  # 1.95, 0.92
+    "legs -25 % / bedroom",  # strides longer per leg height: 1.05, 1.75
+    "legs +-25 % per leg / bedroom",  # 1.97, 1.27
+    "rigged mid-stride / bedroom",  # moves less: 0.60, 1.08
+    "Lab4D cat / bedroom",  # 0.47, 1.46
+}
 
 
 def _legs_scaled(cat: CatTemplate, factors) -> CatTemplate:
@@ -212,30 +225,76 @@ def _cells(matrix):
 
 
 def test_paws_on_surfaces_after_the_cleanup(matrix):
-    """Stance paws within 3 cm >= 95 % and a paw inside furniture in <= 2 % of frames, every cell."""
+    """Stance paws within 3 cm >= 95 % and a paw inside furniture in <= 2 % of frames, every cell.
+
+    Any cell missing them outside FAILING_TODAY is a regression; a listed cell meeting them fails
+    too, so the list stays what truly fails."""
     bad = {f"{cat} / {room}": (round(c["clean_within_3cm"], 3), round(c["clean_inside"], 3))
            for (cat, room), c in _cells(matrix)
            if not (c["clean_within_3cm"] >= WITHIN_3CM and c["clean_inside"] <= INSIDE_FRAMES)}
+    measured = {f"{cat} / {room}" for cat, room in matrix}
     regressions = {k: v for k, v in bad.items() if k not in FAILING_TODAY}
     assert not regressions, regressions
+    fixed = (FAILING_TODAY & measured) - set(bad)
+    assert not fixed, f"these cells pass now, take them off FAILING_TODAY: {sorted(fixed)}"
     if bad:
         pytest.xfail(f"known failing cells (issue 19): {json.dumps(bad)}")
 
 
-def test_raw_motion_moves_like_the_template_cat(matrix):
-    """Moving fraction and stride (per leg height) of the raw motion within 0.7-1.3x of the template's."""
-    bad = {}
+def _ratios(matrix):
+    """(cell, moving ratio, stride ratio) against the template in the same room; rooms where the template
+    does not move (moving fraction 0: no ratio to take) are left out."""
+    out = []
     for (cat, room), c in _cells(matrix):
         ref_m, ref_s = _ref(matrix, room, "raw_moving"), _ref(matrix, room, "raw_stride")
-        if not ref_m > 0:
-            bad[f"template / {room}"] = "the template does not move at all (moving fraction 0): no ratio"
+        if not ref_m > 0 or not ref_s == ref_s:
             continue
-        rm = c["raw_moving"] / ref_m
-        rs = c["raw_stride"] / ref_s if ref_s == ref_s else float("nan")
-        if not (RATIO[0] <= rm <= RATIO[1] and RATIO[0] <= rs <= RATIO[1]):
-            bad[f"{cat} / {room}"] = (round(rm, 2), round(rs, 2))
+        out.append((f"{cat} / {room}", c["raw_moving"] / ref_m, c["raw_stride"] / ref_s))
+    return out
+
+
+def test_raw_motion_moves_like_the_template_cat(matrix):
+    """Moving fraction and stride (per leg height) of the raw motion within 0.7-1.3x of the template's (issue 19),
+    in every room where the template moves; cells outside RATIO_FAILING_TODAY must hold it."""
+    ratios = _ratios(matrix)
+    if any(room == "bedroom" for _, room in matrix):
+        assert _ref(matrix, "bedroom", "raw_moving") > 0, "the template cat should move in the bedroom (it did: 0.344)"
+    bad = {k: (round(m, 2), round(s, 2)) for k, m, s in ratios
+           if not (RATIO[0] <= m <= RATIO[1] and RATIO[0] <= s <= RATIO[1])}  # a nan stride (no run) fails too
+    regressions = {k: v for k, v in bad.items() if k not in RATIO_FAILING_TODAY}
+    assert not regressions, regressions
+    fixed = (RATIO_FAILING_TODAY & {k for k, _, _ in ratios}) - set(bad)
+    assert not fixed, f"these cells hold the ratio now, take them off RATIO_FAILING_TODAY: {sorted(fixed)}"
     if bad:
-        pytest.xfail(f"the shipped checkpoint barely moves (to be retrained): {json.dumps(bad)}")
+        pytest.xfail(f"raw motion unlike the template cat's (issue 19): {json.dumps(bad)}")
+
+
+def _quad(x0, x1, z0, z1, y=0.0):
+    return np.array([[x0, y, z0], [x1, y, z0], [x1, y, z1], [x0, y, z1]]), np.array([[0, 2, 1], [0, 3, 2]])  # normal +Y
+
+
+def test_start_check_needs_support_under_every_paw_and_room_beside_the_body():
+    """A start needs the floor under each paw where the pet stands (the template's rest wrists and ankles, 5-6 cm
+    beside the body line, scaled to the body), not only along the line: the +25 % legs cat started with a
+    hind paw over a hole in the bedroom floor (52 of the 66 stance paw-frames off the floor in one sample were
+    that paw's), and a
+    bigger cat needs more room beside it than the template's 8 cm."""
+    from pets_usd.generate.scene_query import SceneQuery
+    from pets_usd.usd.scene import SceneMesh
+
+    strip = SceneMesh(*_quad(-0.03, 0.03, -1.0, 1.0))  # the body line is supported, no paw is
+    wide = SceneMesh(*_quad(-1.0, 1.0, -1.0, 1.0))
+    for scale in (0.3, 0.45, 0.8):
+        assert not SceneQuery(strip, scale).check_start(np.zeros(3), 0.0).ok
+        assert SceneQuery(wide, scale).check_start(np.zeros(3), 0.0).ok
+    # a wall 11 cm beside the body line (a box from x = 0.11 to 0.5): room for the template, not for a 0.8 m cat
+    pts, faces = _quad(-1.0, 1.0, -1.0, 1.0)
+    wall_pts = np.array([[x, y, z] for x in (0.11, 0.5) for y in (0.0, 0.6) for z in (-1.0, 1.0)])
+    wall_faces = np.array([[0, 1, 3], [0, 3, 2], [0, 4, 5], [0, 5, 1], [0, 2, 6], [0, 6, 4]]) + 4  # its face at x = 0.11 meets the side ray
+    walled = SceneMesh(np.concatenate([pts, wall_pts]), np.concatenate([faces, wall_faces]))
+    assert SceneQuery(walled, 0.45).check_start(np.zeros(3), 0.0).ok
+    check = SceneQuery(walled, 0.8).check_start(np.zeros(3), 0.0)
+    assert not check.ok and "too close" in check.problem, check
 
 
 # ---- fuzz: random valid quad skeletons ---------------------------------------------------------
