@@ -93,9 +93,10 @@ def test_real_furnished_room_is_lit(shared_data, tmp_path):
     res = render_stage(shot, tmp_path / "out", RenderSettings(width=W, height=H, spp=8, frames=(0, 7), step=7,
                                                               auto_camera=True, formats=("png", "exr")))
     assert res.lighting == "interior"
-    # The PLY holds no colour or texture (normals and uvs only); the importer binds trimesh's placeholder
-    # material (a 2x2 sRGB 100 image scaled by 0.4), so everything reads albedo 0.051: under the ceiling
-    # lights' irradiance of about pi a raw mean of a fifth of that is 2000 times the old black frame.
+    # The PLY holds no colour or texture (normals and uvs only); the importer binds no material (trimesh's
+    # placeholder is dropped), so the room renders at the default albedo 0.18 (0.051 with the placeholder):
+    # under the ceiling lights' irradiance of about pi a raw mean of a fifth of the placeholder's albedo is
+    # still 2000 times the old black frame.
     raw = read_image(res.exr[0])[..., :3]
     assert raw.mean() > 0.01, raw.mean()
     y = luminance(read_image(res.png[0])[..., :3])
