@@ -62,13 +62,18 @@ def sample_background(pts: np.ndarray, faces: np.ndarray, centre: np.ndarray, co
     ``near_share`` of the points within ``near_radius`` x ``scale`` (horizontally) of ``centre``,
     where the paws are (rejection from an 8x oversample; any shortfall is filled with far points).
     """
+    return _near_and_far(lambda count: sample_surface(pts, faces, count, rng), centre, config, scale)
+
+
+def _near_and_far(draw, centre: np.ndarray, config: "ConditionConfig", scale: float) -> np.ndarray:
+    """``config.n_bg`` points from ``draw(count) -> [count, 3]``, ``near_share`` of them near ``centre``."""
     n_near = int(round(config.n_bg * config.near_share))
     if n_near == 0:
-        return sample_surface(pts, faces, config.n_bg, rng)
-    cand = sample_surface(pts, faces, 8 * n_near, rng)
+        return draw(config.n_bg)
+    cand = draw(8 * n_near)
     d = cand[:, [0, 2]] - centre[[0, 2]]
     near = cand[np.einsum("ij,ij->i", d, d) < (config.near_radius * scale) ** 2][:n_near]
-    return np.concatenate([near, sample_surface(pts, faces, config.n_bg - len(near), rng)])
+    return np.concatenate([near, draw(config.n_bg - len(near))])
 
 
 def to_body_units(poses: np.ndarray, scale: float) -> np.ndarray:
@@ -192,13 +197,7 @@ class _ScenePrep:
         """:func:`sample_background` over the faces ``ids`` (same draws, same values)."""
         cdf = _area_weights(self.area[ids])
         tri = lambda pick: self.points[self.faces[ids[pick]]]  # noqa: E731
-        n_near = int(round(config.n_bg * config.near_share))
-        if n_near == 0:
-            return _sample_weighted(tri, cdf, config.n_bg, rng)
-        cand = _sample_weighted(tri, cdf, 8 * n_near, rng)
-        d = cand[:, [0, 2]] - centre[[0, 2]]
-        near = cand[np.einsum("ij,ij->i", d, d) < (config.near_radius * scale) ** 2][:n_near]
-        return np.concatenate([near, _sample_weighted(tri, cdf, config.n_bg - len(near), rng)])
+        return _near_and_far(lambda count: _sample_weighted(tri, cdf, count, rng), centre, config, scale)
 
     def distance(self, ids: np.ndarray, mask: np.ndarray | None, query: np.ndarray) -> np.ndarray:
         """:func:`distance_to_scene` from ``query`` [N, 3] to the faces ``ids`` (``mask`` [F] or None:
