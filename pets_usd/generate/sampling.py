@@ -71,7 +71,8 @@ class GenerateResult:
 
 #: Share of a decoded clip kept before the next clip starts. The decoder's last frames step worse
 #: than the rest: chaining whole 64-step clips of the session-3 checkpoint gave 45 % planted paws
-#: while moving (6 x 10 s, procedural room, no goals), keeping 48 steps 96 % and 32 steps 89 %.
+#: while moving (6 x 10 s, procedural room, no goals), keeping 48 steps 89 % and 32 steps 96 %;
+#: with the wandering planner's goals 87 % and 88 %. 48 costs 1.33x the model calls, 32 twice.
 CHAIN_KEEP = 0.75
 
 
