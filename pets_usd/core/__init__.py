@@ -9,6 +9,7 @@ Subpackages and modules:
     geometry: rotations, SE(3), dual quaternions, Chamfer, triangle meshes.
     species: the quad skeleton, Gaussian bones, skinning weights, the template cat.
     kinematics: forward kinematics, LBS/DQS skinning and the leg IK.
+    easing: the easing curves blends share (smoothstep).
     axes: up-axis and unit conversions between a source's frame and the canonical one.
     config: the named choices (``Literal`` types) and field checks the library's configs share.
     motion: :class:`~pets_usd.core.motion.Motion` (root poses + joint rotations at an fps).
@@ -16,4 +17,4 @@ Subpackages and modules:
     io: atomic file writing, and rolling back a writer's partial outputs.
 """
 
-__all__ = ["axes", "config", "errors", "geometry", "io", "kinematics", "motion", "species"]
+__all__ = ["axes", "config", "easing", "errors", "geometry", "io", "kinematics", "motion", "species"]

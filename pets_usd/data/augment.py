@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pets_usd.core.easing import smoothstep
 from pets_usd.core.geometry.rotations import yaw_matrix
 from pets_usd.core.geometry.se3 import make_rigid, transform_points
 
@@ -46,8 +47,7 @@ def start_height_offset(past: np.ndarray, root: np.ndarray, offset: float, ramp_
         >>> past[:, 1, 3].tolist(), out[:, 1, 3].round(3).tolist()
         ([0.1, 0.1], [0.1, 0.05, 0.0, 0.0, 0.0])
     """
-    w = np.clip(np.arange(len(root)) / max(int(ramp_frames), 1), 0.0, 1.0)
-    ease = 1.0 - w * w * (3.0 - 2.0 * w)
+    ease = 1.0 - smoothstep(np.clip(np.arange(len(root)) / max(int(ramp_frames), 1), 0.0, 1.0))
     past, root = np.array(past, dtype=np.float64), np.array(root, dtype=np.float64)
     past[:, 1, 3] += offset
     root[:, 1, 3] += offset * ease

@@ -339,15 +339,15 @@ class ClipDataset:
             root, pts = apply_to_world(transform, root, scene.points)
             scene = SceneMesh(pts, scene.faces)
         past, root = root[: s - h0], root[s - h0 :]
+        template = self._templates[clip.asset_id]
         if augment and self.config.start_height_noise_m > 0:
             from pets_usd.data.augment import start_height_offset
 
-            offset = rng.normal(0.0, self.config.start_height_noise_m) * self._templates[clip.asset_id].skeleton.body_scale
+            offset = rng.normal(0.0, self.config.start_height_noise_m) * template.skeleton.body_scale
             past, root = start_height_offset(past, root, offset, self.config.start_height_ramp_frames)
         labels = clip.labels[s : s + T + 1]
         cfg = ConditionConfig(self.config.n_bg, self.config.n_limb, self.config.radius, self.config.body_units, H,
                               self.config.near_share)
-        template = self._templates[clip.asset_id]
         cond = build_conditions(scene, root[0], template, cfg, rng, past=past,
                                 goal=root[-1][:3, 3], goal_label=int(labels[-1]))
         g = to_body_units(invert_rigid(cond["start_frame"])[None] @ root, cond["body_scale"])

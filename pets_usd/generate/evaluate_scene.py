@@ -102,17 +102,7 @@ ENCLOSED_VOTES = 3
 
 def _first_faces(query, origins: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """First face [N] hit along ``direction`` from each origin (-1: none) and its distance [N]."""
-    locs, ray, tri = query.cast(origins, np.tile(direction, (len(origins), 1)))
-    dist = np.full(len(origins), np.inf)
-    face = np.full(len(origins), -1)
-    if len(ray):
-        d = (locs - origins[ray]) @ direction
-        order = np.lexsort((d, ray))
-        ray, tri, d = ray[order], tri[order], d[order]
-        first = np.r_[True, ray[1:] != ray[:-1]]
-        dist[ray[first]] = d[first]
-        face[ray[first]] = tri[first]
-    return face, dist
+    return query.first_hits(origins, np.tile(direction, (len(origins), 1)))
 
 
 def _enclosed(query, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

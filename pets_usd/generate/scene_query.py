@@ -225,15 +225,28 @@ class SceneQuery:
             out_f.append(ids[fi])
         return np.concatenate(out_l), np.concatenate(out_r), np.concatenate(out_f)
 
+    def first_hits(self, origins: np.ndarray, directions: np.ndarray, max_distance: float = np.inf,
+                   min_distance: float = -np.inf) -> tuple[np.ndarray, np.ndarray]:
+        """The first face [N] each ray meets further than ``min_distance`` (-1: none) and its distance [N] (inf: none)."""
+        origins = np.asarray(origins, dtype=np.float64)
+        directions = np.asarray(directions, dtype=np.float64)
+        locs, ray, tri = self.cast(origins, directions, max_distance)
+        dist = np.full(len(origins), np.inf)
+        face = np.full(len(origins), -1)
+        if len(ray):
+            d = np.einsum("ij,ij->i", locs - origins[ray], directions[ray])
+            keep = d > min_distance
+            ray, tri, d = ray[keep], tri[keep], d[keep]
+            order = np.lexsort((d, ray))
+            ray, tri, d = ray[order], tri[order], d[order]
+            first = np.r_[True, ray[1:] != ray[:-1]] if len(ray) else np.zeros(0, dtype=bool)
+            dist[ray[first]] = d[first]
+            face[ray[first]] = tri[first]
+        return face, dist
+
     def _first_hits(self, origins: np.ndarray, directions: np.ndarray, max_distance: float = np.inf) -> np.ndarray:
         """Distance [N] to the first hit along each ray (inf where none)."""
-        locs, ray_idx, _ = self.cast(origins, directions, max_distance)
-        dist = np.full(len(origins), np.inf)
-        if len(ray_idx):
-            d = np.einsum("ij,ij->i", locs - origins[ray_idx], directions[ray_idx])
-            keep = d > 1e-6
-            np.minimum.at(dist, ray_idx[keep], d[keep])
-        return dist
+        return self.first_hits(origins, directions, max_distance, min_distance=1e-6)[1]
 
     def _inside(self, p: np.ndarray) -> bool:
         """True when an upward ray from ``p`` first meets a face from behind (p is inside a closed object)."""

@@ -89,8 +89,8 @@ def _is_trimesh_placeholder(mat) -> bool:
     image = getattr(mat, "image", None)
     if not isinstance(mat, SimpleMaterial) or image is None:
         return False
-    arr = np.asarray(image)
-    return arr.shape == np.asarray(color_image()).shape and bool((arr == np.asarray(color_image())).all())
+    arr, placeholder = np.asarray(image), np.asarray(color_image())
+    return arr.shape == placeholder.shape and bool((arr == placeholder).all())
 
 
 def _material_from_trimesh(visual, name: str) -> MaterialInfo | None:

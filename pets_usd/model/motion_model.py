@@ -7,6 +7,7 @@ from typing import Mapping
 import torch
 from torch import Tensor, nn
 
+from pets_usd.core.easing import smoothstep
 from pets_usd.core.geometry.se3 import invert_rigid, rigid_from_9d, rigid_to_9d
 from pets_usd.model.articulation_vae import ArticulationVAE
 from pets_usd.model.config import ModelConfig
@@ -48,7 +49,7 @@ def ease_from_steps(dg: Tensor, prefix: Tensor) -> Tensor:
     if k == 0:
         return dg
     x = torch.arange(1, k + 1, dtype=dg.dtype, device=dg.device) / (k + 1)
-    w = (x * x * (3 - 2 * x))[:, None]
+    w = smoothstep(x)[:, None]
     head = (1 - w) * prefix.to(dg) + w * dg[:, :k]
     return torch.cat([head, dg[:, k:]], dim=1)
 

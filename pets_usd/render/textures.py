@@ -30,6 +30,7 @@ from typing import Callable, Protocol, runtime_checkable
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
+from pets_usd.core.easing import smoothstep
 from pets_usd.core.errors import OutputExistsError, PetsError
 
 COAT_PRESETS = ("orange_tabby", "black", "white", "calico", "grey_tabby")
@@ -116,8 +117,7 @@ def _mix(a, b, t):
 
 
 def _smoothstep(e0, e1, x):
-    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
-    return t * t * (3 - 2 * t)
+    return smoothstep(np.clip((x - e0) / (e1 - e0), 0.0, 1.0))
 
 
 def back_weight(u: np.ndarray) -> np.ndarray:
