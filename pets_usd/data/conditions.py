@@ -138,7 +138,10 @@ def _sample_weighted(triangles, cdf: np.ndarray, count: int, rng: np.random.Gene
     The picks are ``Generator.choice``'s with the same probabilities (one uniform draw a pick,
     searched in the distribution), so the draws are the same as with it.
     """
-    pick = cdf.searchsorted(rng.random(count), side="right")
+    u = rng.random(count)
+    order = np.argsort(u)  # sorted keys search faster (each starts from the last one's answer); same picks
+    pick = np.empty(count, dtype=np.int64)
+    pick[order] = cdf.searchsorted(u[order], side="right")
     u, v = rng.random(count), rng.random(count)
     flip = u + v > 1
     u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
@@ -161,6 +164,7 @@ class _ScenePrep:
         self.area = derived_arrays(scene, "face-area-1", _face_areas)["area"]
         self.columns = [np.ascontiguousarray(scene.faces[:, k]) for k in range(3)]
         self.xz = np.ascontiguousarray(scene.points[:, [0, 2]])
+        self.blocks = derived_arrays(scene, f"crop-blocks-{_BLOCK}", _block_bounds)
         self._scene = scene
         self._grid = None
 
@@ -184,11 +188,22 @@ class _ScenePrep:
 
     def crop(self, centre: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray | None]:
         """(face ids [K] of :func:`crop_near`'s triangles, in its order; their mask [F], None when the
-        crop falls back to every face)."""
-        delta = self.xz - centre[[0, 2]]
-        near = np.einsum("ij,ij->i", delta, delta) < radius * radius
+        crop falls back to every face).
+
+        Computed block by block (:data:`_BLOCK` vertices or faces): a block whose x/z bounds lie
+        beyond the radius (with a margin) along x or z holds no vertex within it and is skipped,
+        the others are measured as :func:`crop_near` measures, so the answer is the same."""
+        c = centre[[0, 2]]
+        r2 = radius * radius
+        near = np.zeros(len(self.xz), dtype=bool)
+        for s in _blocks_near(self.blocks["vertex"], c, radius):
+            delta = self.xz[s : s + _BLOCK] - c
+            near[s : s + _BLOCK] = np.einsum("ij,ij->i", delta, delta) < r2
         f0, f1, f2 = self.columns
-        keep = near[f0] | near[f1] | near[f2]
+        keep = np.zeros(len(self.faces), dtype=bool)
+        for s in _blocks_near(self.blocks["face"], c, radius):
+            e = s + _BLOCK
+            keep[s:e] = near[f0[s:e]] | near[f1[s:e]] | near[f2[s:e]]
         ids = np.flatnonzero(keep)
         return (ids, keep) if len(ids) else (np.arange(len(self.faces)), None)
 
@@ -230,6 +245,39 @@ class _ScenePrep:
             return np.zeros(0, dtype=np.int64)
         faces = np.unique(np.concatenate(got))
         return faces if mask is None else faces[mask[faces]]
+
+
+#: Vertices or faces a block of :meth:`_ScenePrep.crop`'s masks (about 50 blocks of each on a
+#: 1M-triangle scene; a mesh's vertices and faces lie near each other in their order).
+_BLOCK = 16384
+
+
+def _block_bounds(scene: SceneMesh) -> dict:
+    """x/z bounds [B, 4] (min x, min z, max x, max z) of each block of :data:`_BLOCK` vertices
+    (``vertex``) and of the vertices of each block of :data:`_BLOCK` faces (``face``)."""
+    xz = scene.points[:, [0, 2]]
+
+    def bounds(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        if len(lo) == 0:
+            return np.zeros((0, 4))
+        starts = np.arange(0, len(lo), _BLOCK)
+        return np.concatenate([np.minimum.reduceat(lo, starts), np.maximum.reduceat(hi, starts)], axis=1)
+
+    corners = [xz[scene.faces[:, k]] for k in range(3)]
+    face_lo = np.minimum(np.minimum(corners[0], corners[1]), corners[2])
+    face_hi = np.maximum(np.maximum(corners[0], corners[1]), corners[2])
+    return {"vertex": bounds(xz, xz), "face": bounds(face_lo, face_hi)}
+
+
+def _blocks_near(bounds: np.ndarray, c: np.ndarray, radius: float) -> list[int]:
+    """First index of each block whose bounds [B, 4] come within ``radius`` of ``c`` [2] along x and z.
+
+    The margin (1e-6 of the radius plus the centre's size) is far above the rounding of
+    ``point - c``, so a skipped block's points all measure farther than ``radius``.
+    """
+    reach = radius + 1e-6 * (radius + float(np.abs(c).max()))
+    far = (bounds[:, 2:] < c - reach).any(1) | (bounds[:, :2] > c + reach).any(1)
+    return (np.flatnonzero(~far) * _BLOCK).tolist()
 
 
 def _face_areas(scene: SceneMesh) -> dict:

@@ -21,6 +21,7 @@ the stage's content (:func:`pets_usd.usd.scene_cache.stage_key`) and the pet's s
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import heapq
 import json
@@ -185,6 +186,11 @@ class Affordances:
         return csr_matrix((self.cost + 1e-9, self.indices, self.indptr), shape=(self.num_nodes, self.num_nodes))
 
     # ------------------------------------------------------------------ routes
+    @functools.cached_property
+    def _adjacency(self) -> tuple[list, list, list]:
+        """(indptr, indices, cost) as Python lists: :meth:`route` is a Python loop over them."""
+        return self.indptr.tolist(), self.indices.tolist(), self.cost.tolist()
+
     def route(self, start: int, goal: int) -> list[int] | None:
         """A* over the graph from node ``start`` to node ``goal``: the node list, or None when unreachable.
 
@@ -193,12 +199,14 @@ class Affordances:
         """
         if start == goal:
             return [start]
-        nodes, indptr, indices, cost = self.nodes, self.indptr, self.indices, self.cost
-        target = nodes[goal]
+        indptr, indices, cost = self._adjacency
+        target = self.nodes[goal]
+        h = np.linalg.norm(self.nodes - target, axis=1).tolist()  # every node's heuristic at once
         g = {start: 0.0}
         came: dict[int, int] = {}
-        heap = [(float(np.linalg.norm(nodes[start] - target)), 0.0, start)]
+        heap = [(float(np.linalg.norm(self.nodes[start] - target)), 0.0, start)]
         closed = set()
+        inf = float("inf")
         while heap:
             _, gc, u = heapq.heappop(heap)
             if u == goal:
@@ -210,15 +218,12 @@ class Affordances:
             if u in closed:
                 continue
             closed.add(u)
-            lo, hi = indptr[u], indptr[u + 1]
-            nbr = indices[lo:hi]
-            new = gc + cost[lo:hi]
-            h = np.linalg.norm(nodes[nbr] - target, axis=1)
-            for v, nv, hv in zip(nbr.tolist(), new.tolist(), h.tolist()):
-                if nv < g.get(v, np.inf):
+            for e in range(indptr[u], indptr[u + 1]):
+                v, nv = indices[e], gc + cost[e]
+                if nv < g.get(v, inf):
                     g[v] = nv
                     came[v] = u
-                    heapq.heappush(heap, (nv + hv, nv, v))
+                    heapq.heappush(heap, (nv + h[v], nv, v))
         return None
 
     def route_length(self, path: list[int]) -> float:

@@ -102,10 +102,7 @@ def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton:
     speed = horizontal_speeds(paws, fps)
     gap = support - sole  # > 0: the sole is below the surface
     planted = (speed < stance_speed(skeleton)) & np.isfinite(gap)
-    offset = np.full(t, np.nan)
-    for i in range(t):
-        if planted[i].any():
-            offset[i] = np.median(gap[i, planted[i]])
+    offset = _masked_median(gap, planted)
     known = np.flatnonzero(np.isfinite(offset))
     if len(known) == 0:
         return root.copy()
@@ -120,6 +117,25 @@ def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton:
     out = root.copy()
     out[:, 1, 3] += offset
     return out
+
+
+def _masked_median(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Per row of ``x`` [T, P], the median of the entries where ``mask`` (nan where none): what
+    ``np.median(x[i, mask[i]])`` gives row by row (the middle entry, or the mean of the middle two).
+
+    Example:
+        >>> _masked_median(np.array([[3.0, 1.0, 2.0, 9.0], [1.0, 2.0, 4.0, 8.0]]),
+        ...                np.array([[True, True, True, False], [True, False, True, False]]))
+        array([2. , 2.5])
+    """
+    count = mask.sum(1)
+    if x.shape[1] == 0:
+        return np.full(len(x), np.nan)
+    s = np.sort(np.where(mask, x, np.inf), axis=1)  # the masked entries first, ascending
+    rows = np.arange(len(x))
+    lo, hi = s[rows, np.maximum(count - 1, 0) // 2], s[rows, count // 2]
+    mid = np.where(count % 2 == 1, lo, (lo + hi) / 2)
+    return np.where(count > 0, mid, np.nan)
 
 
 def stance_speed(skeleton: Skeleton) -> float:

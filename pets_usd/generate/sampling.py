@@ -12,6 +12,7 @@ layer over :func:`generate`):
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import time
@@ -139,6 +140,33 @@ def _format_stage_point(p_canonical: np.ndarray, frame: StageFrame) -> str:
     return ",".join(f"{v:.3g}" for v in p)
 
 
+# Torch threads the sampler runs with. Its model calls are small (one clip of one sample), so
+# intra-op threads buy little on an idle machine and cost most on a busy one: OpenMP workers wait
+# for cores other processes hold (1M-triangle benchmark, 2 cores at load 6: model 0.27 s with one
+# thread, 3.6-12 s with two). One thread is also what scripts/make_samples.py writes samples/ with.
+_MODEL_THREADS = 1
+
+
+def _single_threaded_inference(fn):
+    """``fn`` run in ``torch.inference_mode`` with :data:`_MODEL_THREADS` torch threads (the
+    caller's count restored after)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        import torch
+
+        before = torch.get_num_threads()
+        torch.set_num_threads(_MODEL_THREADS)
+        try:
+            with torch.inference_mode():
+                return fn(*args, **kwargs)
+        finally:
+            torch.set_num_threads(before)
+
+    return wrapper
+
+
+@_single_threaded_inference
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
                    progress: bool = False, timings: dict | None = None, query=None, goals=None,
                    stride: int | None = None, ease_seams: bool = True) -> list[Motion]:
