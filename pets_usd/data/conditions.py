@@ -17,7 +17,8 @@ see the same template-sized world and the model's output is scaled back to the p
 The *history* is the root poses of the ``history_frames`` frames before the clip's first
 frame, in the start frame (oldest first); a clip with no past repeats its start pose (the
 corpus starts standing). The *goal* is where the clip should end (its last root position,
-start frame) and the behaviour label there; ``goal_mask`` 0 means "no goal" (wander).
+start frame), the heading there (sin, cos of its yaw in the start frame) and the behaviour
+label there; ``goal_mask`` 0 means "no goal" (wander).
 """
 
 from __future__ import annotations
@@ -360,7 +361,8 @@ def distance_to_scene(points: np.ndarray, faces: np.ndarray, query: np.ndarray) 
 
 def build_conditions(scene: SceneMesh, start_pose: np.ndarray, template: CatTemplate,
                      config: ConditionConfig = ConditionConfig(), rng: np.random.Generator | None = None,
-                     past: np.ndarray | None = None, goal: np.ndarray | None = None, goal_label: int = 0) -> dict:
+                     past: np.ndarray | None = None, goal: np.ndarray | None = None, goal_label: int = 0,
+                     goal_yaw: float | None = None) -> dict:
     """Conditions of one clip (numpy float32, except ``start_frame`` float64).
 
     Args:
@@ -370,12 +372,14 @@ def build_conditions(scene: SceneMesh, start_pose: np.ndarray, template: CatTemp
         past: world root poses before ``start_pose`` [P, 4, 4] (history; None = no past).
         goal: world position [3] where the clip should end, or None (no goal).
         goal_label: behaviour id (:data:`pets_usd.core.motion.BEHAVIOURS`) wanted at the goal.
+        goal_yaw: world heading (radians about +Y) wanted at the goal; None: the start heading.
 
     Returns:
         dict with ``p_bg`` [n_bg, 3] (start frame), ``p_limb`` [n_limb, 3] (cat frame),
         ``d_fg`` [1], ``start_frame`` [4, 4] (world), ``g0`` [4, 4] (start pose in the start
         frame), ``body_scale`` (float; 1.0 unless ``config.body_units``), ``goal`` [3] (start
-        frame), ``goal_mask`` [1], ``goal_label`` (int) and, when ``config.history_frames``,
+        frame), ``goal_mask`` [1], ``goal_label`` (int), ``goal_heading`` [2] (sin, cos of the goal's
+        yaw in the start frame) and, when ``config.history_frames``,
         ``hist`` [H, 4, 4] (start frame); lengths in body units when ``config.body_units``.
     """
     rng = rng or np.random.default_rng(0)
@@ -388,6 +392,7 @@ def build_conditions(scene: SceneMesh, start_pose: np.ndarray, template: CatTemp
     centre_world = transform_points(start_pose, body_centre(template)[None])
     d_fg = prep.distance(ids, mask, centre_world)
     goal_local = np.zeros(3) if goal is None else transform_points(inv, np.asarray(goal, dtype=np.float64)[None])[0]
+    turn = 0.0 if goal_yaw is None else float(goal_yaw) - float(yaw_of(frame[:3, :3]))
     out = {
         "p_bg": (transform_points(inv, world_bg) / s).astype(np.float32),
         "p_limb": (limb_points(template, config.n_limb) / s).astype(np.float32),
@@ -398,6 +403,7 @@ def build_conditions(scene: SceneMesh, start_pose: np.ndarray, template: CatTemp
         "goal": (goal_local / s).astype(np.float32),
         "goal_mask": np.array([0.0 if goal is None else 1.0], dtype=np.float32),
         "goal_label": int(goal_label),
+        "goal_heading": np.array([np.sin(turn), np.cos(turn)], dtype=np.float32),
     }
     if config.history_frames:
         past = np.zeros((0, 4, 4)) if past is None else past

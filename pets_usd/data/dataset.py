@@ -16,8 +16,9 @@ One sample (``__getitem__``) is a window of T + 1 frames, as torch tensors:
 - ``a`` float32 [T+1, J, 3]: joint axis-angle.
 - ``jump`` bool [T+1]: frames labelled ``jump_up`` / ``jump_down``.
 - ``labels`` int64 [T+1]: ids into :data:`pets_usd.core.motion.BEHAVIOURS` (unknown or missing -> 0, idle).
-- ``goal`` float32 [3], ``goal_mask`` float32 [1], ``goal_label`` int64 []: where the window ends
-  (start frame) and its last label: the hindsight goal the generator is later asked to reach.
+- ``goal`` float32 [3], ``goal_mask`` float32 [1], ``goal_label`` int64 [], ``goal_heading`` float32 [2]:
+  where the window ends (start frame), its last label and its last heading (sin, cos of the yaw in
+  the start frame): the hindsight goal the generator is later asked to reach.
 - ``a_prev`` float32 [J, 3]: joint axis-angle one frame before the window (``a[0]`` when none).
 - ``rest`` float32 [J, 3]: the pet's rest joint positions (its skeleton, for the paw losses).
 - ``hist`` float32 [H, 4, 4] (when ``history_frames``): the H root poses before the window.
@@ -325,6 +326,7 @@ class ClipDataset:
 
         from pets_usd.data.augment import apply_to_world, random_yaw_translation
         from pets_usd.data.conditions import ConditionConfig, build_conditions, to_body_units
+        from pets_usd.core.geometry.rotations import yaw_of
         from pets_usd.core.geometry.se3 import invert_rigid, rigid_to_9d
         from pets_usd.usd.scene import SceneMesh
 
@@ -349,7 +351,7 @@ class ClipDataset:
         cfg = ConditionConfig(self.config.n_bg, self.config.n_limb, self.config.radius, self.config.body_units, H,
                               self.config.near_share)
         cond = build_conditions(scene, root[0], template, cfg, rng, past=past,
-                                goal=root[-1][:3, 3], goal_label=int(labels[-1]))
+                                goal=root[-1][:3, 3], goal_label=int(labels[-1]), goal_yaw=float(yaw_of(root[-1][:3, :3])))
         g = to_body_units(invert_rigid(cond["start_frame"])[None] @ root, cond["body_scale"])
         dg = rigid_to_9d(invert_rigid(g[:-1]) @ g[1:])
         jump_ids = [BEHAVIOURS.index(b) for b in JUMP_BEHAVIOURS]
@@ -358,6 +360,7 @@ class ClipDataset:
             **extra,
             "goal": torch.from_numpy(cond["goal"]),
             "goal_mask": torch.from_numpy(cond["goal_mask"]),
+            "goal_heading": torch.from_numpy(cond["goal_heading"]),
             "goal_label": torch.tensor(cond["goal_label"], dtype=torch.int64),
             "a_prev": torch.from_numpy(np.ascontiguousarray(clip.so3[max(s - 1, 0)], dtype=np.float32)),
             "rest": torch.from_numpy((template.skeleton.rest_positions / cond["body_scale"]).astype(np.float32)),

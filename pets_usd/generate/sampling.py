@@ -92,6 +92,30 @@ def chain_stride(model_cfg, stride: int | None = None) -> int:
     return keep
 
 
+#: Goals nearer than this (metres x body scale, horizontally) keep the current heading; farther
+#: ones are faced: twice the distance within which a goal counts as reached (0.15 m).
+FACE_GOAL_BEYOND = 0.3
+
+
+def goal_yaw(pose: np.ndarray, goal: np.ndarray, body_scale: float = 1.0) -> float:
+    """The heading wanted at ``goal`` [3] from root ``pose`` [4, 4] (canonical frame): the bearing of
+    the goal, or the current heading when the goal is within :data:`FACE_GOAL_BEYOND`.
+
+    A cat that walks to a spot ends facing the way it went, which is what the training windows'
+    end headings show.
+
+    Example:
+        >>> round(goal_yaw(np.eye(4), np.array([1.0, 0.0, 0.0])), 4), goal_yaw(np.eye(4), np.array([0.1, 0.0, 0.0]))
+        (1.5708, 0.0)
+    """
+    from pets_usd.core.geometry.rotations import yaw_of
+
+    d = np.asarray(goal, dtype=np.float64) - pose[:3, 3]
+    if np.hypot(d[0], d[2]) <= FACE_GOAL_BEYOND * body_scale:
+        return float(yaw_of(pose[:3, :3]))
+    return float(np.arctan2(d[0], d[2]))
+
+
 def model_id(model) -> str:
     """A short identifier of a checkpoint: the digest of its weights file."""
     info = getattr(model, "checkpoint_info", {}) or {}
@@ -186,9 +210,10 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         timings: accumulates seconds spent in ``"sampling"`` (scene conditions) and ``"model"``.
         query: a :class:`pets_usd.generate.scene_query.SceneQuery`; turns on the ground-contact
             clean-up of each clip before the next one starts from its last frame.
-        goals: ``goals(sample, clip, pose) -> None | goal | (goal, behaviour id)``: the canonical
-            world position [3] the clip starting at root ``pose`` [4, 4] should reach (and the
-            behaviour id of :data:`pets_usd.core.motion.BEHAVIOURS` wanted there); None = no goal.
+        goals: ``goals(sample, clip, pose) -> None | goal | (goal, behaviour id[, yaw])``: the
+            canonical world position [3] the clip starting at root ``pose`` [4, 4] should reach (and
+            the behaviour id of :data:`pets_usd.core.motion.BEHAVIOURS` wanted there, and the heading
+            there, radians; default :func:`goal_yaw`); None = no goal.
         stride: model frames each clip adds before the next one starts from its last kept frame
             (:func:`chain_stride`; None: the default share of the model's T).
         ease_seams: each clip's first root steps ease from the steps the clip before it had
@@ -211,6 +236,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     cond_cfg = ConditionConfig(n_bg=cfg.num_bg_points, n_limb=cfg.num_limb_points, body_units=cfg.body_units,
                                history_frames=cfg.history_frames, near_share=cfg.bg_near_share)
     keys = ["p_bg", "p_limb", "d_fg", "g0"] + (["hist"] if cfg.history_frames else []) + (["goal", "goal_mask"] if cfg.use_goal else [])
+    keys += ["goal_heading"] if cfg.use_goal and cfg.goal_heading else []
     motions = []
     bar = None
     if progress:
@@ -228,9 +254,12 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         for c in range(clips):
             t0 = time.perf_counter()
             goal = goals(s, c, pose) if goals is not None else None
-            goal, label = goal if isinstance(goal, tuple) else (goal, 0)
+            goal, label, yaw = (tuple(goal) + (None,))[:3] if isinstance(goal, tuple) else (goal, 0, None)
             past = np.concatenate(roots)[:-1][-max(cfg.history_frames, 1):]
-            cond = build_conditions(scene, pose, template, cond_cfg, rng, past=past, goal=goal, goal_label=label)
+            if goal is not None and yaw is None:
+                yaw = goal_yaw(pose, goal, template.skeleton.body_scale)
+            cond = build_conditions(scene, pose, template, cond_cfg, rng, past=past, goal=goal, goal_label=label,
+                                    goal_yaw=yaw)
             t1 = time.perf_counter()
             inputs = {k: torch.from_numpy(np.asarray(cond[k], dtype=np.float32)) for k in keys}
             inputs["a0"] = torch.from_numpy(a0)

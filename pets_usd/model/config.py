@@ -20,12 +20,14 @@ LEGACY_VALUES: dict[str, Any] = {
     "history_frames": 0,
     "use_goal": False,
     "goal_dropout": 0.0,
+    "goal_heading": False,
     "conditional_prior": False,
     "articulation_decoded_fraction": 0.0,
     "bg_near_share": 0.0,
     "paw_weight": 0.0,
     "skate_weight": 0.0,
     "start_height_noise_m": 0.0,
+    "heading_weight": 0.0,
 }
 
 
@@ -73,6 +75,11 @@ class ModelConfig:
     cdd_prior_weight: float = 0.1
     path_weight: float = 1.0  # L1 on accumulated root translations (metres / path_scale_m)
     path_scale_m: float = 0.1
+    # L1 on the accumulated root heading (radians / heading_scale_rad): a heading error of d on a
+    # clip that travels ~1 m costs ~0.5 m x d in the path term; 0.2 rad gives a turn on the spot
+    # (no travel, no path cost) the same weight
+    heading_weight: float = 1.0
+    heading_scale_rad: float = 0.2
     cdd_limb_points: int = 32  # limb points used by L_CDD (strided subset, for CPU speed)
     cdd_bg_points: int = 512  # background points used by L_CDD (strided subset, for CPU speed)
     cdd_frame_stride: int = 4  # frames used by L_CDD: t = 0, s, 2s, ..., T
@@ -85,6 +92,10 @@ class ModelConfig:
     # training uses the clip's own end (hindsight goal), masked out in a goal_dropout share of clips
     use_goal: bool = True
     goal_dropout: float = 0.25
+    # the heading wanted at the goal (the window end's yaw in the start frame, as sin/cos) joins
+    # the goal: a window that turns in place ends where it started, so position alone cannot say
+    # which way to turn (issue 14)
+    goal_heading: bool = True
     num_behaviours: int = 16  # size of the behaviour-label embedding (>= len(pets_usd.core.motion.BEHAVIOURS))
     # a learned conditional prior p(z_G | c) instead of N(0, I): samples follow the condition
     # (a fixed prior mapped onto a low-motion mode, issue 13)
@@ -160,6 +171,8 @@ class ModelConfig:
                 raise ValueError(f"{name} must be positive")
         if self.cdd_unit_m <= 0:
             raise ValueError("cdd_unit_m must be positive")
+        if self.heading_scale_rad <= 0 or self.heading_weight < 0:
+            raise ValueError("heading_scale_rad must be positive and heading_weight >= 0")
         if self.cdd_prior_weight < 0:
             raise ValueError("cdd_prior_weight must be >= 0")
         if self.time_dim % 2:

@@ -39,6 +39,24 @@ def l1(pred: Tensor, target: Tensor) -> Tensor:
     return (pred - target).abs().flatten(1).mean(dim=1)
 
 
+def heading_error(g_pred: Tensor, g: Tensor) -> Tensor:
+    """Mean absolute heading difference (radians, about +Y, wrapped to [0, pi]) of root poses
+    [B, T, 4, 4] -> [B]. The path term sees where the root goes, this one which way it faces: a
+    turn on the spot moves no position.
+
+    Example:
+        >>> from pets_usd.core.geometry.rotations import yaw_matrix
+        >>> g = torch.eye(4).repeat(1, 2, 1, 1)
+        >>> turned = g.clone(); turned[:, :, :3, :3] = yaw_matrix(torch.tensor(3.0))
+        >>> round(float(heading_error(turned, g)[0]), 4), float(heading_error(g, g)[0])
+        (3.0, 0.0)
+    """
+    fp, ft = g_pred[..., :3, 2], g[..., :3, 2]  # forward (+Z) axes
+    cross = fp[..., 2] * ft[..., 0] - fp[..., 0] * ft[..., 2]
+    dot = fp[..., 0] * ft[..., 0] + fp[..., 2] * ft[..., 2]
+    return torch.atan2(cross, dot).abs().flatten(1).mean(dim=1)
+
+
 def limb_chamfer(g: Tensor, p_limb: Tensor, p_bg: Tensor) -> Tensor:
     """Chamfer(G_t P_limb, P_bg) per frame: g [B, F, 4, 4], p_limb [B, N, 3], p_bg [B, M, 3] -> [B, F].
 

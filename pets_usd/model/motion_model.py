@@ -11,7 +11,7 @@ from pets_usd.core.easing import smoothstep
 from pets_usd.core.geometry.se3 import invert_rigid, rigid_from_9d, rigid_to_9d
 from pets_usd.model.articulation_vae import ArticulationVAE
 from pets_usd.model.config import ModelConfig
-from pets_usd.model.losses import floating_loss, kl_normal_normal, l1, paw_losses
+from pets_usd.model.losses import floating_loss, heading_error, kl_normal_normal, l1, paw_losses
 from pets_usd.model.trajectory_vae import TrajectoryVAE
 
 IDENTITY_9D = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
@@ -129,7 +129,8 @@ class MotionModel(nn.Module):
             mask = mask * goal_keep[:, None]
         return self.trajectory.conditions(
             batch["p_bg"], batch["p_limb"], batch["d_fg"], rigid_to_9d(g0),
-            None if hist is None else rigid_to_9d(hist), batch.get("goal"), mask, batch.get("goal_label"))
+            None if hist is None else rigid_to_9d(hist), batch.get("goal"), mask, batch.get("goal_label"),
+            batch.get("goal_heading"))
 
     # ---- training -----------------------------------------------------------------------------
     def forward(
@@ -145,7 +146,7 @@ class MotionModel(nn.Module):
         Args:
             batch: "p_bg" [B, N_bg, 3], "p_limb" [B, N_limb, 3], "d_fg" [B, 1], "g" [B, T+1, 4, 4],
                 "a" [B, T+1, J, 3] (and "dg" [B, T, 9]; recomputed from "g" if absent); optional
-                "hist" [B, H, 4, 4], "a_prev" [B, J, 3], "goal" [B, 3], "goal_mask" [B, 1],
+                "hist" [B, H, 4, 4], "a_prev" [B, J, 3], "goal" [B, 3], "goal_mask" [B, 1], "goal_heading" [B, 2],
                 "goal_label" [B] (absent: no history, no goal).
             eps_g, eps_a: reparameterisation noise [B, Z_G], [B, Z_A]; None uses the posterior mean.
             z_prior: standard normal draws [B, Z_G] for the prior floating term
@@ -156,7 +157,7 @@ class MotionModel(nn.Module):
 
         Returns:
             dict with "loss" (scalar) and per-term batch means ("recon_dg", "path", "kl_g", "cdd",
-            "cdd_prior", "recon_a", "kl_a"; the two floating terms in ``cfg.cdd_unit_m``), plus
+            "cdd_prior", "recon_a", "kl_a", "heading"; the two floating terms in ``cfg.cdd_unit_m``), plus
             "g_pred" [B, T+1, 4, 4] and "a_pred" [B, T+1, J, 3].
         """
         cfg = self.cfg
@@ -173,8 +174,11 @@ class MotionModel(nn.Module):
         g_pred = compose_steps(g[:, 0], self._denorm_dg(dg_hat_n))
         recon_dg = l1(dg_hat_n, dg_n)
         path = l1(g_pred[:, 1:, :3, 3], g[:, 1:, :3, 3]) / cfg.path_scale_m
+        heading = heading_error(g_pred[:, 1:], g[:, 1:]) / cfg.heading_scale_rad
         kl_g = kl_normal_normal(mu_g, lv_g, mu_p, lv_p)
         loss_g = recon_dg + cfg.path_weight * path + cfg.kl_trajectory * kl_g
+        if cfg.heading_weight > 0:
+            loss_g = loss_g + cfg.heading_weight * heading
         cdd = cdd_prior = torch.zeros(B, device=g.device)
         if cfg.use_cdd:
             p_limb = self._strided_subset(batch["p_limb"], cfg.cdd_limb_points)
@@ -216,6 +220,7 @@ class MotionModel(nn.Module):
             "loss": loss,
             "recon_dg": recon_dg.mean(),
             "path": path.mean(),
+            "heading": heading.mean(),
             "kl_g": kl_g.mean(),
             "cdd": cdd.mean(),
             "cdd_prior": cdd_prior.mean(),
@@ -253,7 +258,8 @@ class MotionModel(nn.Module):
             conditions: "p_bg" [N_bg, 3], "p_limb" [N_limb, 3], "d_fg" [1] (metres), optional
                 "g0" [4, 4] (start pose in the frame of p_bg; default identity) and "a0" [J, 3]
                 (default rest), and where the config uses them "hist" [H, 4, 4], "a_prev" [J, 3],
-                "goal" [3] + "goal_mask" [1] + "goal_label" [] (default: no history, no goal). A
+                "goal" [3] + "goal_mask" [1] + "goal_label" [] + "goal_heading" [2] (default: no
+                history, no goal; the goal's heading defaults to the start heading). A
                 leading batch axis of 1 is accepted on each.
             num_samples: N.
             generator: torch.Generator for the latent draws (fixed seed -> identical output).
@@ -291,6 +297,8 @@ class MotionModel(nn.Module):
             batch["goal_mask"] = one("goal_mask", (1,), torch.ones(1)).reshape(num_samples, 1)
             label = torch.as_tensor(conditions.get("goal_label", 0), dtype=torch.long, device=dev).reshape(-1)[:1]
             batch["goal_label"] = label.expand(num_samples)
+            if "goal_heading" in conditions:
+                batch["goal_heading"] = one("goal_heading", (2,))
         a_prev = one("a_prev", (cfg.num_joints, 3)) if "a_prev" in conditions else None
         eps = torch.randn(num_samples, cfg.latent_trajectory, generator=generator).to(dev)
         z_a = torch.randn(num_samples, cfg.latent_articulation, generator=generator).to(dev)

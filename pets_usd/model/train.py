@@ -38,8 +38,8 @@ from pets_usd.model.motion_model import MotionModel
 
 log = logging.getLogger(__name__)
 
-BATCH_KEYS = ("p_bg", "p_limb", "d_fg", "g", "dg", "a", "jump", "labels", "goal", "goal_mask", "goal_label", "a_prev", "hist", "rest")
-LOSS_KEYS = ("loss", "recon_dg", "path", "kl_g", "cdd", "cdd_prior", "recon_a", "kl_a", "paw", "skate")
+BATCH_KEYS = ("p_bg", "p_limb", "d_fg", "g", "dg", "a", "jump", "labels", "goal", "goal_mask", "goal_label", "goal_heading", "a_prev", "hist", "rest")
+LOSS_KEYS = ("loss", "recon_dg", "path", "heading", "kl_g", "cdd", "cdd_prior", "recon_a", "kl_a", "paw", "skate")
 
 
 @dataclass

@@ -5,8 +5,8 @@ mu, sigma = E_G(z_dG, z_G0, z_limb, z_bg, D_fg, tau);  dG_hat = D_G(z_G, z_G0, z
 
 Choices where the paper is silent: D_fg (through a small MLP, code z_fg) enters the decoder as
 well as the encoder, otherwise a sampled trajectory could not depend on it. Optional condition
-codes (``ModelConfig``): the root history before the clip (z_hist), the goal and the behaviour
-wanted there (z_goal, zero when masked); and a learned conditional prior p(z_G | c) (the paper
+codes (``ModelConfig``): the root history before the clip (z_hist), the goal, the heading and
+the behaviour wanted there (z_goal, zero when masked); and a learned conditional prior p(z_G | c) (the paper
 writes p(z_G | c_G)) in place of N(0, I).
 """
 
@@ -52,7 +52,8 @@ class TrajectoryVAE(nn.Module):
         if cfg.use_goal:
             self.fourier_goal = FourierEmbedding(3, L)
             self.behaviour_embedding = nn.Embedding(cfg.num_behaviours, 16)
-            self.mlp_goal = mlp(self.fourier_goal.out_dim + 16 + 1, cfg.hidden, k)
+            heading = 2 if cfg.goal_heading else 0
+            self.mlp_goal = mlp(self.fourier_goal.out_dim + heading + 16 + 1, cfg.hidden, k)
             n_codes += 1
         self.cond_dim = k * n_codes
         self.prior_head = mlp(self.cond_dim, cfg.hidden, 2 * cfg.latent_trajectory) if cfg.conditional_prior else None
@@ -67,11 +68,13 @@ class TrajectoryVAE(nn.Module):
         self.dec_out = nn.Linear(c, 9)
 
     def conditions(self, p_bg: Tensor, p_limb: Tensor, d_fg: Tensor, g0_9d: Tensor, hist_9d: Tensor | None = None,
-                   goal: Tensor | None = None, goal_mask: Tensor | None = None, goal_label: Tensor | None = None) -> Tensor:
+                   goal: Tensor | None = None, goal_mask: Tensor | None = None, goal_label: Tensor | None = None,
+                   goal_heading: Tensor | None = None) -> Tensor:
         """Condition code c_G [B, cond_dim] from p_bg [B, N_bg, 3], p_limb [B, N_limb, 3],
         d_fg [B, 1], G_0 as 6D + translation [B, 9] and, where the config uses them, the history
-        hist_9d [B, H, 9] (default: G_0 repeated) and the goal [B, 3] with goal_mask [B, 1] and
-        goal_label [B] (default: no goal)."""
+        hist_9d [B, H, 9] (default: G_0 repeated) and the goal [B, 3] with goal_mask [B, 1],
+        goal_label [B] and goal_heading [B, 2] (sin, cos of the yaw wanted there in the start
+        frame; default: the start heading). No goal given: masked out."""
         B = g0_9d.shape[0]
         codes = [self.pointnet_bg(p_bg), self.pointnet_limb(p_limb), self.mlp_g0(self.fourier_pose(g0_9d))]
         if self.mlp_fg is not None:
@@ -85,7 +88,12 @@ class TrajectoryVAE(nn.Module):
                 goal, goal_mask = g0_9d.new_zeros(B, 3), g0_9d.new_zeros(B, 1)
             if goal_label is None:
                 goal_label = torch.zeros(B, dtype=torch.long, device=g0_9d.device)
-            feats = torch.cat([self.fourier_goal(goal), self.behaviour_embedding(goal_label)], dim=-1) * goal_mask
+            parts = [self.fourier_goal(goal), self.behaviour_embedding(goal_label)]
+            if self.cfg.goal_heading:
+                if goal_heading is None:
+                    goal_heading = torch.cat([g0_9d.new_zeros(B, 1), g0_9d.new_ones(B, 1)], dim=-1)
+                parts.append(goal_heading)
+            feats = torch.cat(parts, dim=-1) * goal_mask
             codes.append(self.mlp_goal(torch.cat([feats, goal_mask], dim=-1)))
         return torch.cat(codes, dim=-1)
 

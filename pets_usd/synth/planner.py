@@ -31,7 +31,9 @@ class PlannerConfig:
     Locomotion dominates (a cat in a room mostly goes somewhere): walks of 1 m or more, trots
     and gallops of 1.5 / 2 m or more on the floor, slow crouched stalks, walks along an edge
     of a piece of furniture; a jump is preceded by a hesitation (a still crouch, looking) with
-    probability ``hesitate``.
+    probability ``hesitate``. A walk sets off roughly forwards (its goal within 0.7 rad of
+    the heading) with probability ``set_off_ahead``; otherwise its goal is anywhere reachable
+    and the cat first turns towards it, so goals to the side and behind appear in the data.
     """
 
     w_walk: float = 5.0
@@ -56,6 +58,7 @@ class PlannerConfig:
     hesitate: float = 0.4
     hesitation: tuple[float, float] = (0.4, 1.0)
     hold: tuple[float, float] = (0.6, 1.8)
+    set_off_ahead: float = 0.4
 
 
 class RoomPlanner:
@@ -454,8 +457,9 @@ def _build(pick, b, planner: RoomPlanner, rng, config: PlannerConfig) -> bool:
         surf = planner.maps[name].surface
         if name != "floor":  # furniture is small: walk what there is
             min_dist = min(min_dist, 0.5 * max(surf.size))
+        forwards = rng.random() < config.set_off_ahead
         for attempt in range(4):
-            ahead = st.yaw if attempt < 2 else None  # mostly set off forwards
+            ahead = st.yaw if forwards and attempt < 2 else None
             path = planner.random_goal(rng, name, st.xz, min_dist * scale ** 0.5, ahead_of=ahead)
             if path is None:
                 continue

@@ -46,6 +46,11 @@ def test_start_frame_and_relative_steps(ds):
         assert labels.min() >= 0 and labels.max() < len(BEHAVIOURS)
         jump = np.isin(labels, [BEHAVIOURS.index("jump_up"), BEHAVIOURS.index("jump_down")])
         assert np.array_equal(jump, x["jump"].numpy())
+        # the hindsight goal: the window's last root position and heading in the start frame
+        scale = ds.template_of(i).skeleton.body_scale
+        assert np.allclose(x["goal"].numpy(), g[-1, :3, 3], atol=1e-5 / scale)
+        end_yaw = float(yaw_of(g[-1, :3, :3]))
+        assert np.allclose(x["goal_heading"].numpy(), [np.sin(end_yaw), np.cos(end_yaw)], atol=1e-5)
 
 
 def test_values_match_the_usd_shot(ds):

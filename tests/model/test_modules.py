@@ -99,7 +99,7 @@ def test_motion_model_forward_all_terms_and_grads():
     b = stack([synthetic_clip(i) for i in range(4)])
     m.set_statistics(b["dg"], b["a"])
     out = m(b, torch.randn(4, cfg.latent_trajectory), torch.randn(4, cfg.latent_articulation), torch.randn(4, cfg.latent_trajectory))
-    for k in ("loss", "recon_dg", "path", "kl_g", "cdd", "cdd_prior", "recon_a", "kl_a"):
+    for k in ("loss", "recon_dg", "path", "heading", "kl_g", "cdd", "cdd_prior", "recon_a", "kl_a"):
         assert out[k].dim() == 0 and torch.isfinite(out[k]), k
     assert out["cdd"] > 0 and out["cdd_prior"] > 0
     assert out["g_pred"].shape == b["g"].shape and out["a_pred"].shape == b["a"].shape
@@ -147,3 +147,25 @@ def test_floating_terms_unit_and_prior_draw():
     m(b, *eps)["cdd_prior"].backward()
     assert m.trajectory.dec_out.weight.grad.abs().sum() > 0
     assert all(p.grad is None or p.grad.abs().sum() == 0 for p in m.articulation.parameters())
+
+
+def test_goal_heading_enters_the_condition_only_with_a_goal():
+    cfg = tiny_config()
+    assert cfg.goal_heading
+    vae = TrajectoryVAE(cfg)
+    b = stack([synthetic_clip(i) for i in range(2)])
+    g0 = torch.randn(2, 9)
+    goal, label = torch.randn(2, 3), torch.zeros(2, dtype=torch.long)
+    left, right = torch.tensor([[1.0, 0.0]] * 2), torch.tensor([[-1.0, 0.0]] * 2)
+
+    def code(mask, heading):
+        return vae.conditions(b["p_bg"], b["p_limb"], b["d_fg"], g0, goal=goal, goal_mask=mask, goal_label=label,
+                              goal_heading=heading)
+
+    on, off = torch.ones(2, 1), torch.zeros(2, 1)
+    assert not torch.allclose(code(on, left), code(on, right))  # which way to face is seen
+    assert torch.equal(code(off, left), code(off, right))  # and ignored without a goal
+    ahead = torch.tensor([[0.0, 1.0]] * 2)
+    assert torch.equal(code(on, None), code(on, ahead))  # default: the start heading
+    legacy = TrajectoryVAE(tiny_config(goal_heading=False))
+    assert legacy.mlp_goal[0].in_features == vae.mlp_goal[0].in_features - 2
