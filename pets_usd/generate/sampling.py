@@ -39,7 +39,8 @@ class GenerateConfig:
         time: time code at which the scene's transforms are read (None = earliest).
         use_cache: reuse the cached scene geometry of an unchanged stage.
         contact_cleanup: after each clip, move the root vertically so planted paws rest on the
-            support surface (see :mod:`pets_usd.generate.contact`); False = the raw model output.
+            support surface (see :mod:`pets_usd.generate.contact`); False = the raw model output
+            (on a pet whose legs are not the template's, retargeted onto its legs).
         asset_paths: how the shot writes its references: ``"auto"`` (relative under the shot's
             folder, absolute elsewhere), ``"relative"`` or ``"absolute"``
             (:func:`pets_usd.usd.shot.shot_asset_path`).
@@ -218,7 +219,13 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             (:func:`chain_stride`; None: the default share of the model's T).
         ease_seams: each clip's first root steps ease from the steps the clip before it had
             decoded for the same frames (:func:`pets_usd.model.motion_model.ease_from_steps`).
+
+    The model's joint angles are the template cat's (at the pet's body scale); a pet whose legs are
+    not the template's has them retargeted onto its own legs before any clean-up
+    (:func:`pets_usd.core.kinematics.retarget.retarget_legs`), the model starting from the
+    template's stance.
     """
+    from pets_usd.core.kinematics.retarget import needs_retarget, retarget_legs, source_skeleton
     from pets_usd.generate.contact import ground_root_heights, plant_paws
 
     timings = {} if timings is None else timings
@@ -237,6 +244,8 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                                history_frames=cfg.history_frames, near_share=cfg.bg_near_share)
     keys = ["p_bg", "p_limb", "d_fg", "g0"] + (["hist"] if cfg.history_frames else []) + (["goal", "goal_mask"] if cfg.use_goal else [])
     keys += ["goal_heading"] if cfg.use_goal and cfg.goal_heading else []
+    # a pet whose legs are not the template's gets the generated paw motion on its own legs
+    source = source_skeleton(template.skeleton) if needs_retarget(template.skeleton) else None
     motions = []
     bar = None
     if progress:
@@ -247,9 +256,11 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         rng = np.random.default_rng([seed, s])
         gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
         pose, a0 = standing_start(template.skeleton, start)
+        roots, arts = [pose[None]], [a0[None].astype(np.float32).astype(np.float64)]
+        if source is not None:  # the model starts from the template's stance, the pet from its own
+            a0 = standing_start(source, start)[1]
         a0 = a0.astype(np.float32)
         a_prev = a0
-        roots, arts = [pose[None]], [a0[None].astype(np.float64)]
         prefix = None
         for c in range(clips):
             t0 = time.perf_counter()
@@ -275,6 +286,8 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             local = from_body_units(g[0].double().numpy(), cond["body_scale"])
             world = np.stack([_orthonormal(m) for m in cond["start_frame"] @ local])
             art = a[0].double().numpy()
+            if source is not None:
+                art = retarget_legs(template.skeleton, world, art, source)
             if query is not None:
                 world = ground_root_heights(world, art, cfg.fps, template.skeleton, query)
                 art = plant_paws(world, art, cfg.fps, template.skeleton, query)

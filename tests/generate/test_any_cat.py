@@ -36,13 +36,13 @@ INSIDE_FRAMES = 0.02
 RATIO = (0.7, 1.3)
 # Cells that miss the contact lines with the shipped checkpoint (session 3) and the 3/4 chain stride,
 # measured 2026-12-21 with evaluate_scene.measure_motion (stance within 3 cm, share of frames with a
-# paw inside furniture). The clean-up moves the root and the paws vertically only:
+# paw inside furniture), and again with the leg retarget (pets_usd.core.kinematics.retarget: the
+# "legs +-25 % per leg" cat's bedroom cell 0.849 -> 0.997, off this list). The clean-up moves the root
+# and the paws vertically only:
 FAILING_TODAY = {
-    # (0.849, 0.000): the template's joint angles on legs of unequal length: the short legs' paws slide
-    # and hang 10 cm up while the long legs carry the body; needs retargeting, not a clean-up
-    "legs +-25 % per leg / bedroom",
-    # (0.993, 0.096): a fore paw planted through a furniture leg for 52 frames of one sample; a paw
-    # that goes sideways into furniture is not undone by any vertical move
+    # (0.993, 0.096; with the leg retarget 0.992, 0.076): a fore paw planted through a furniture leg
+    # (52 frames of one sample before the retarget); a paw that goes sideways into furniture is not
+    # undone by any vertical move
     "rigged mid-stride / bedroom",
     # (0.995, 0.035): a fore paw stepping into the side of furniture in each sample, as above
     "scaled 0.3 m / bedroom",
@@ -54,9 +54,9 @@ RATIO_FAILING_TODAY = {
     "scaled 0.8 m / bedroom",  # moves more: 1.66, 1.11
     "legs +25 % / bedroom",  # 1.95, 0.92
     "legs -25 % / bedroom",  # strides longer per leg height: 1.05, 1.75
-    "legs +-25 % per leg / bedroom",  # 1.97, 1.27
-    "rigged mid-stride / bedroom",  # moves less: 0.60, 1.08
-    "Lab4D cat / bedroom",  # 0.47, 1.46
+    "legs +-25 % per leg / bedroom",  # 1.97, 1.17 (stride 1.27 before the leg retarget)
+    "rigged mid-stride / bedroom",  # moves less: 0.60, 1.10
+    "Lab4D cat / bedroom",  # 0.47, 1.55 (1.46 before the leg retarget)
 }
 
 
