@@ -171,19 +171,22 @@ class Affordances:
                 best, best_d = int(i), dxz + dh
         return best
 
-    def reachable_from(self, node: int) -> np.ndarray:
-        """Bool mask [N] of the nodes a route from ``node`` reaches."""
+    def reachable_from(self, node: int, walk_only: bool = False) -> np.ndarray:
+        """Bool mask [N] of the nodes a route from ``node`` reaches (``walk_only``: without jumps)."""
         from scipy.sparse.csgraph import breadth_first_order
 
-        order = breadth_first_order(self._matrix(), node, directed=True, return_predecessors=False)
+        order = breadth_first_order(self._matrix(walk_only), node, directed=True, return_predecessors=False)
         mask = np.zeros(self.num_nodes, dtype=bool)
         mask[order] = True
         return mask
 
-    def _matrix(self):
+    def _matrix(self, walk_only: bool = False):
         from scipy.sparse import csr_matrix
 
-        return csr_matrix((self.cost + 1e-9, self.indices, self.indptr), shape=(self.num_nodes, self.num_nodes))
+        weight = np.where(self.kind == JUMP, 0.0, self.cost + 1e-9) if walk_only else self.cost + 1e-9
+        m = csr_matrix((weight, self.indices, self.indptr), shape=(self.num_nodes, self.num_nodes))
+        m.eliminate_zeros()
+        return m
 
     # ------------------------------------------------------------------ routes
     @functools.cached_property
@@ -191,8 +194,13 @@ class Affordances:
         """(indptr, indices, cost) as Python lists: :meth:`route` is a Python loop over them."""
         return self.indptr.tolist(), self.indices.tolist(), self.cost.tolist()
 
-    def route(self, start: int, goal: int) -> list[int] | None:
-        """A* over the graph from node ``start`` to node ``goal``: the node list, or None when unreachable.
+    @functools.cached_property
+    def _kinds(self) -> list:
+        return self.kind.tolist()
+
+    def route(self, start: int, goal: int, walk_only: bool = False) -> list[int] | None:
+        """A* over the graph from node ``start`` to node ``goal``: the node list, or None when unreachable
+        (``walk_only``: no jump edges).
 
         The heuristic is the straight-line distance, which never exceeds a route's cost (every edge
         costs at least its length), so the route found is a shortest one.
@@ -200,6 +208,7 @@ class Affordances:
         if start == goal:
             return [start]
         indptr, indices, cost = self._adjacency
+        kind = self._kinds if walk_only else None
         target = self.nodes[goal]
         h = np.linalg.norm(self.nodes - target, axis=1).tolist()  # every node's heuristic at once
         g = {start: 0.0}
@@ -219,6 +228,8 @@ class Affordances:
                 continue
             closed.add(u)
             for e in range(indptr[u], indptr[u + 1]):
+                if kind is not None and kind[e] == JUMP:
+                    continue
                 v, nv = indices[e], gc + cost[e]
                 if nv < g.get(v, inf):
                     g[v] = nv

@@ -238,11 +238,17 @@ class GoalPlanner:
         seed: wandering seed.
         wander: pick new reachable goals when the beats are done (default: only without beats).
         arrive: distance (metres, x body scale) within which a goal counts as reached.
+        query: the scene's :class:`~pets_usd.generate.scene_query.SceneQuery`; with it a walking
+            waypoint is pulled back along the route until the straight line to it is clear of
+            furniture (the model heads straight for its goal and does not steer round what is in
+            the way).
     """
 
     def __init__(self, affordances: Affordances, goals: list[ResolvedGoal], clip_seconds: float, body_scale: float = 1.0,
-                 seed: int = 0, wander: bool | None = None, arrive: float = 0.15, advance_seconds: float | None = None):
+                 seed: int = 0, wander: bool | None = None, arrive: float = 0.15, advance_seconds: float | None = None,
+                 query=None):
         self.affordances = affordances
+        self.query = query
         self.goals = list(goals)
         self.clip_seconds = float(clip_seconds)
         self.advance_seconds = float(clip_seconds if advance_seconds is None else advance_seconds)
@@ -300,7 +306,7 @@ class GoalPlanner:
             if not st.arrived:
                 dist = float(np.linalg.norm(pos - g.position))
                 if st.budget is None:
-                    route = self._route(pos, g.node)
+                    route = self._route(pos, g)
                     length = self.affordances.route_length(route) if route else dist
                     st.budget = math.ceil(length / (self._speed(beat.behavior) * self.advance_seconds)) + 3
                 if dist > self.arrive and st.spent < st.budget:
@@ -325,13 +331,14 @@ class GoalPlanner:
         st.beat += 1
         st.spent, st.budget, st.hold, st.arrived = 0, None, None, False
 
-    def _route(self, pos: np.ndarray, goal_node: int) -> list[int] | None:
-        return self.affordances.route(self.affordances.nearest_node(pos), goal_node)
+    def _route(self, pos: np.ndarray, g: ResolvedGoal) -> list[int] | None:
+        # wandering walks: the model does not land jumps yet (no jump_up reached its top in session 5)
+        return self.affordances.route(self.affordances.nearest_node(pos), g.node, walk_only=not g.beat.has_target)
 
     def _waypoint(self, pos: np.ndarray, g: ResolvedGoal) -> tuple[np.ndarray, str]:
         """The point one clip along the route to ``g`` (a jump's landing ends it), and the clip's label."""
         aff = self.affordances
-        route = self._route(pos, g.node)
+        route = self._route(pos, g)
         gait = g.beat.behavior if g.beat.behavior in ("walk", "trot") else "walk"
         if not route or len(route) < 2:
             return g.position.copy(), gait
@@ -346,15 +353,55 @@ class GoalPlanner:
                     return pts[k + 1].copy(), "jump_up" if pts[k + 1, 1] > pts[k, 1] else "jump_down"
                 return pts[k].copy(), gait  # walk to the take-off first
             if travelled + d >= budget:  # the point on this edge one clip of walking along the route
-                return pts[k] + (budget - travelled) / max(d, 1e-9) * (pts[k + 1] - pts[k]), gait
+                return self._in_sight(pos, pts, kinds, budget), gait
             travelled += d
-        return pts[-1].copy(), gait
+        return self._in_sight(pos, pts, kinds, budget), gait
+
+    def _along(self, pts: np.ndarray, kinds, distance: float) -> np.ndarray:
+        """The point ``distance`` along a route's walk edges (its end, or the take-off of a jump)."""
+        travelled = 0.0
+        for k in range(len(pts) - 1):
+            d = float(np.linalg.norm(pts[k + 1] - pts[k]))
+            if kinds[k] == JUMP:
+                return pts[k].copy()
+            if travelled + d >= distance:
+                return pts[k] + (distance - travelled) / max(d, 1e-9) * (pts[k + 1] - pts[k])
+            travelled += d
+        return pts[-1].copy()
+
+    def _in_sight(self, pos: np.ndarray, pts: np.ndarray, kinds, budget: float) -> np.ndarray:
+        """The farthest of the points at 1, 3/4, 1/2, 1/4 of ``budget`` along the route that a straight
+        walk from ``pos`` reaches without meeting furniture (none clear: the first)."""
+        first = self._along(pts, kinds, budget)
+        if self.query is None:
+            return first
+        for share in (1.0, 0.75, 0.5, 0.25):
+            point = first if share == 1.0 else self._along(pts, kinds, share * budget)
+            if self._clear(pos, point):
+                return point
+        return first
+
+    def _clear(self, pos: np.ndarray, point: np.ndarray) -> bool:
+        """No face between ``pos`` and ``point`` at paw and body height above ``point``'s surface, on
+        the centre line and half a body width to each side."""
+        d = np.array([point[0] - pos[0], 0.0, point[2] - pos[2]])
+        length = float(np.linalg.norm(d))
+        if length < 1e-6:
+            return True
+        d /= length
+        side = np.array([d[2], 0.0, -d[0]])
+        s = self.scale
+        origins = np.array([[pos[0], point[1] + h * s, pos[2]] + w * s * side
+                            for h in (0.06, 0.16) for w in (-0.06, 0.0, 0.06)])
+        _, dist = self.query.first_hits(origins, np.tile(d, (len(origins), 1)), max_distance=length)
+        return bool(np.all(dist >= length))
 
     def _wander_goal(self, st: _State, pos: np.ndarray) -> ResolvedGoal:
-        """A seeded random reachable spot 1-4 m (x body scale) away, with a random arrival behaviour."""
+        """A seeded random spot 1-4 m (x body scale) away that the pet reaches by walking, with a random
+        arrival behaviour."""
         aff = self.affordances
         here = aff.nearest_node(pos)
-        reach = aff.reachable_from(here)
+        reach = aff.reachable_from(here, walk_only=True)
         ids = np.flatnonzero(reach)
         d = np.linalg.norm(aff.nodes[ids] - pos, axis=1)
         ring = ids[(d >= 1.0 * self.scale) & (d <= 4.0 * self.scale)]
@@ -407,7 +454,7 @@ def plan_shot(stage, scene_label: str, query, skeleton, start_pose: np.ndarray, 
         return ShotPlan(None, [], [], aff, hit)
     goals = resolve_direction(direction, aff, query, stage, frame, start_pose, scene_label, time) if directed else []
     planner = GoalPlanner(aff, goals, clip_seconds, skeleton.body_scale, seed, wander=None if directed else True,
-                          advance_seconds=advance_seconds)
+                          advance_seconds=advance_seconds, query=query)
     shot_goals, where = [], start_pose[:3, 3]
     for i, g in enumerate(goals):
         where = g.position if g.position is not None else where

@@ -194,7 +194,7 @@ def _single_threaded_inference(fn):
 @_single_threaded_inference
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
                    progress: bool = False, timings: dict | None = None, query=None, goals=None,
-                   stride: int | None = None, ease_seams: bool = True) -> list[Motion]:
+                   stride: int | None = None, ease_seams: bool = True, candidates: int | None = None) -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
     Each clip after the first is conditioned on the motion so far (the model's root history and
@@ -219,6 +219,9 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             (:func:`chain_stride`; None: the default share of the model's T).
         ease_seams: each clip's first root steps ease from the steps the clip before it had
             decoded for the same frames (:func:`pets_usd.model.motion_model.ease_from_steps`).
+        candidates: latent draws per clip when ``query`` is given; the one whose paws are inside
+            furniture in the fewest kept frames is chained (ties: the first). None:
+            :data:`SCENE_CANDIDATES` with a ``query``, 1 without (the raw model output).
 
     The model's joint angles are the template cat's (at the pet's body scale); a pet whose legs are
     not the template's has them retargeted onto its own legs before any clean-up
@@ -246,6 +249,8 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     keys += ["goal_heading"] if cfg.use_goal and cfg.goal_heading else []
     # a pet whose legs are not the template's gets the generated paw motion on its own legs
     source = source_skeleton(template.skeleton) if needs_retarget(template.skeleton) else None
+    draws = max(1, int(candidates if candidates is not None else (SCENE_CANDIDATES if query is not None else 1)))
+    model_skeleton = template.skeleton if source is None else source
     motions = []
     bar = None
     if progress:
@@ -278,13 +283,16 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                 inputs["a_prev"] = torch.from_numpy(a_prev)
             if cfg.use_goal:
                 inputs["goal_label"] = torch.tensor(cond["goal_label"])
-            g, a = model.sample(inputs, 1, gen, prefix_steps=prefix if ease_seams else None)
+            g, a = model.sample(inputs, draws, gen, prefix_steps=prefix if ease_seams else None)
             timings["sampling"] += t1 - t0
             timings["model"] += time.perf_counter() - t1
+            worlds = [np.stack([_orthonormal(m) for m in cond["start_frame"] @ from_body_units(gk.double().numpy(), cond["body_scale"])])
+                      for gk in g[:, : keep + 1]]
+            pick = 0 if draws == 1 else _fewest_paws_inside(worlds, a[:, : keep + 1].double().numpy(), model_skeleton, query)
+            g, a = g[pick : pick + 1], a[pick : pick + 1]
             prefix = relative_steps(g[:, keep:])[0]  # what this clip planned past the seam
             g, a = g[:, : keep + 1], a[:, : keep + 1]
-            local = from_body_units(g[0].double().numpy(), cond["body_scale"])
-            world = np.stack([_orthonormal(m) for m in cond["start_frame"] @ local])
+            world = worlds[pick]
             art = a[0].double().numpy()
             if source is not None:
                 art = retarget_legs(template.skeleton, world, art, source)
@@ -303,6 +311,25 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     if bar:
         bar.close()
     return motions
+
+
+#: Latent draws per chained clip when the scene is checked (the clean-up is on): the raw model's
+#: paws go inside furniture in about a quarter of frames (eval-scene, session 5), so of 4 draws
+#: one usually keeps clear; 4 draws cost 4 rows of one batched model call.
+SCENE_CANDIDATES = 4
+
+
+def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, skeleton, query) -> int:
+    """Index of the candidate clip (root poses [F, 4, 4], joint angles arts [K, F, J, 3]) whose paws
+    are inside furniture (:func:`pets_usd.generate.evaluate_scene.paws_inside`) in the fewest frames."""
+    from pets_usd.generate.evaluate_scene import paws_inside
+    from pets_usd.model.locomotion import paw_positions
+
+    counts = []
+    for world, art in zip(worlds, arts):
+        paws = paw_positions(world, art, skeleton)
+        counts.append(int(paws_inside(query, paws.reshape(-1, 3)).reshape(paws.shape[:2]).any(1).sum()))
+    return int(np.argmin(counts))
 
 
 def standing_start(skeleton, start_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

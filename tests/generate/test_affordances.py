@@ -142,6 +142,25 @@ def test_a_table_top_is_reached_by_a_jump(rooms):
     assert aff.route_length(path) >= np.linalg.norm(aff.nodes[goal] - aff.nodes[start])
 
 
+def test_walk_only_routes_never_jump(rooms):
+    """Wandering walks (issue 14: the model does not land jumps yet): a walk-only route to the table
+    top does not exist, the floor's walk-only reach excludes every furniture top, and walk-only
+    routes on the floor use walk edges only."""
+    _, stage, _, aff = rooms[1]
+    table = next(s for s in read_surfaces(stage) if "table" in s.name)
+    start = aff.nearest_node(np.array([0.0, 0.0, 0.0]))
+    goal = aff.nearest_node(np.array([table.centre[0], table.height, table.centre[1]]))
+    assert aff.route(start, goal, walk_only=True) is None
+    walk = aff.reachable_from(start, walk_only=True)
+    assert not walk[goal] and aff.reachable_from(start)[goal]
+    floor = aff.nodes[start, 1]
+    assert np.all(np.abs(aff.nodes[walk, 1] - floor) < 0.06)  # only the floor (steps of a walk edge)
+    rng = np.random.default_rng(1)
+    for b in rng.choice(np.flatnonzero(walk), 5):
+        path = aff.route(start, int(b), walk_only=True)
+        assert path is not None and (aff.route_edge_kinds(path) == WALK).all()
+
+
 def test_affordances_are_cached_with_the_scene(rooms, tmp_path, monkeypatch):
     monkeypatch.setenv("PETS_USD_CACHE_DIR", str(tmp_path))
     _, _, query, aff = rooms[2]

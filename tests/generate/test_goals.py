@@ -232,3 +232,28 @@ def test_goal_scorer_on_scripted_motions(tmp_path):
     assert score_goal(still, aff.nodes[goal], "idle", 0.0, sk, query).success
     assert not score_goal(still, aff.nodes[goal], "lie", 0.0, sk, query).behaviour_ok
     assert REACH_TOL * sk.body_scale == pytest.approx(0.15 * sk.body_length / 0.45)
+
+
+def test_wandering_waypoints_keep_clear_of_furniture(tmp_path):
+    """With the scene's query, a walking waypoint is pulled back along the route until the straight walk
+    to it meets no furniture (the model heads straight for its goal); without it, it lies one clip of
+    walking along the route whatever is in the way."""
+    from pets_usd.generate.goals import GoalPlanner
+
+    stage, query, aff = _affordances(furnished_stage(tmp_path / "room.usda"))
+    sofa_c, sofa_size = np.array(SOFA[0]), np.array(SOFA[1])
+    here = aff.nearest_node(sofa_c + np.array([-sofa_size[0] / 2 - 0.3, -sofa_c[1], 0.0]))  # by the sofa's side
+    there = aff.nearest_node(sofa_c + np.array([sofa_size[0] / 2 + 0.4, -sofa_c[1], 0.0]))  # behind it
+    pos = aff.nodes[here]
+    beyond = dict(blocked=0, clear=0)
+    for with_query in (False, True):
+        planner = GoalPlanner(aff, [], clip_seconds=64 / 30, query=query if with_query else None)
+        route = aff.route(here, there, walk_only=True)
+        assert route is not None
+        pts, kinds = aff.nodes[route], aff.route_edge_kinds(route)
+        point = planner._in_sight(pos, pts, kinds, 0.75 * 64 / 30)
+        checker = GoalPlanner(aff, [], clip_seconds=1.0, query=query)
+        beyond["clear" if checker._clear(pos, point) else "blocked"] += 1
+        if with_query:
+            assert checker._clear(pos, point)
+    assert beyond == dict(blocked=1, clear=1), "the route's one-clip point should be behind the sofa's corner"

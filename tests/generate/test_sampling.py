@@ -173,3 +173,30 @@ def test_auto_start_picks_a_supported_spot(workdir, tmp_path):
     result = generate(room, workdir / "cat.usda", tmp_path / "shot.usda", cfg, auto_start=True)
     y = result.start[1, 3]
     assert abs(y) < 1e-6 or abs(y - 0.7) < 1e-6  # the floor or the table top
+
+
+def test_of_the_latent_draws_the_clip_clear_of_furniture_is_chained():
+    """With the scene checked, the draw whose paws are inside furniture in the fewest frames is kept:
+    of a walk through a box and the same walk beside it, the one beside it; ties keep the first."""
+    from pets_usd.generate.sampling import _fewest_paws_inside, standing_start
+    from pets_usd.generate.scene_query import SceneQuery
+    from pets_usd.usd.scene import SceneMesh
+
+    def box(lo, hi):
+        v = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])], float)
+        quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
+        return SceneMesh(v, np.array([t for q in quads for t in ([q[0], q[1], q[2]], [q[0], q[2], q[3]])]))
+
+    cat = default_cat()
+    scene = SceneMesh.concat([box((-3, -0.1, -3), (3, 0, 3)), box((-0.5, 0, 0.5), (0.5, 0.4, 1.0))])
+    query = SceneQuery(scene, cat.skeleton.body_length)
+    pose, a0 = standing_start(cat.skeleton, np.eye(4))
+    frames = 30
+    walk = np.repeat(pose[None], frames, 0)
+    walk[:, 2, 3] = np.linspace(0.0, 1.5, frames)  # along +Z, through the box at z 0.5-1.0
+    beside = walk.copy()
+    beside[:, 0, 3] += 1.2  # x 1.2: clear of the box
+    arts = np.repeat(a0[None, None], 2, 0).repeat(frames, 1)
+    assert _fewest_paws_inside([walk, beside], arts, cat.skeleton, query) == 1
+    assert _fewest_paws_inside([beside, walk], arts, cat.skeleton, query) == 0
+    assert _fewest_paws_inside([beside, beside], arts, cat.skeleton, query) == 0
