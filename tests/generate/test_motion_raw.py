@@ -16,7 +16,7 @@ Baselines, both built for real:
 
 The frozen pose must fail the movement check and the replayed walks must pass it in their own
 rooms (so the bar is one real cat motion clears). The model must pass it and fit the scene no
-worse than the replay does. The shipped checkpoint fails it today on the moving fraction alone;
+worse than the replay does. The shipped checkpoint fails it today on the paws inside furniture;
 that test is a strict xfail, so it turns red the moment the model passes.
 """
 
@@ -214,9 +214,9 @@ def test_replay_baseline_is_the_nearest_clip_moved_to_the_start(raw, pool):
     assert step(rep.root) == pytest.approx(step(clip.root[: rep.num_frames]), rel=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13: the shipped checkpoint steps (planted paws, stride law and glide pass here) "
-                   "but starts slowly from a stand: moving fraction 0.11 and median path 0.81 m per 10 s over these 4 x 6 s "
-                   "(band 0.20-0.37, >= 1 m); over 32 x 10 s in held-out rooms it moves 0.38 and 2.1 m; see README")
+@pytest.mark.xfail(strict=True, reason="issue 13: the shipped checkpoint (session 5) now moves and steps here (every "
+                   "movement line passes), but its raw paws are inside furniture in 0.33 of frames against the replay's "
+                   "0.07 over these 4 x 6 s (the session-4 checkpoint failed on moving fraction 0.11); see README")
 def test_raw_model_moves_and_beats_both_baselines(raw, pool, template):
     model = [_measure("model", m, scene, query, template) for m, scene, query in raw]
     replays = [_measure("replay", replay(nearest(pool, m)[0], m.root[0], m.num_frames), scene, query, template)
