@@ -125,8 +125,8 @@ def _masked_median(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
     Example:
         >>> _masked_median(np.array([[3.0, 1.0, 2.0, 9.0], [1.0, 2.0, 4.0, 8.0]]),
-        ...                np.array([[True, True, True, False], [True, False, True, False]]))
-        array([2. , 2.5])
+        ...                np.array([[True, True, True, False], [True, False, True, False]])).tolist()
+        [2.0, 2.5]
     """
     count = mask.sum(1)
     if x.shape[1] == 0:

@@ -34,29 +34,25 @@ SAMPLES, SECONDS, SEED = 3, 6.0, 1
 WITHIN_3CM = 0.95
 INSIDE_FRAMES = 0.02
 RATIO = (0.7, 1.3)
-# Cells that miss the contact lines with the shipped checkpoint (session 3) and the 3/4 chain stride,
-# measured 2026-12-21 with evaluate_scene.measure_motion (stance within 3 cm, share of frames with a
-# paw inside furniture), and again with the leg retarget (pets_usd.core.kinematics.retarget: the
-# "legs +-25 % per leg" cat's bedroom cell 0.849 -> 0.997, off this list). The clean-up moves the root
-# and the paws vertically only:
+# Cells that miss the contact lines with the shipped checkpoint (session 5: goal heading, heading loss) and the
+# session-5 generator (4 latent draws per clip, walk-only wandering, waypoints in sight), measured 2026-12-21 with
+# evaluate_scene.measure_motion (stance within 3 cm, share of frames with a paw inside furniture). The clean-up
+# moves the root and the paws vertically only, so a paw that goes sideways into furniture stays there:
 FAILING_TODAY = {
-    # (0.993, 0.096; with the leg retarget 0.992, 0.076): a fore paw planted through a furniture leg
-    # (52 frames of one sample before the retarget); a paw that goes sideways into furniture is not
-    # undone by any vertical move
-    "rigged mid-stride / bedroom",
-    # (0.995, 0.035): a fore paw stepping into the side of furniture in each sample, as above
-    "scaled 0.3 m / bedroom",
+    "scaled 0.3 m / bedroom",  # (0.711, 0.000): raw 0.577; the small cat's soles hang over the bedroom's clutter
+    "scaled 0.8 m / bedroom",  # (0.951, 0.039): a paw into the side of furniture
+    "legs -25 % / bedroom",  # (1.000, 0.024): as above
+    "rigged stretch / bedroom",  # (0.978, 0.046): as above
+    "Lab4D cat / bedroom",  # (0.984, 0.046): as above
 }
 # Cells whose raw moving fraction or stride is outside 0.7-1.3x the template's (same measurement;
-# ratios moving, stride). In the procedural room the template cat does not move with these seeds
-# (moving fraction 0.000, no stride): no cell there has a ratio.
+# ratios moving, stride). In the procedural room the template cat barely moves with these seeds
+# (moving fraction 0.057, no locomotion run, so no stride): no cell there has a ratio.
 RATIO_FAILING_TODAY = {
-    "scaled 0.8 m / bedroom",  # moves more: 1.66, 1.11
-    "legs +25 % / bedroom",  # 1.95, 0.92
-    "legs -25 % / bedroom",  # strides longer per leg height: 1.05, 1.75
-    "legs +-25 % per leg / bedroom",  # 1.97, 1.17 (stride 1.27 before the leg retarget)
-    "rigged mid-stride / bedroom",  # moves less: 0.60, 1.10
-    "Lab4D cat / bedroom",  # 0.47, 1.55 (1.46 before the leg retarget)
+    "scaled 0.3 m / bedroom",  # 0.93, no locomotion run of >= 1 s (no stride)
+    "scaled 0.8 m / bedroom",  # 1.31, 0.78
+    "legs +25 % / bedroom",  # 1.63, 0.73
+    "legs +-25 % per leg / bedroom",  # 1.93, 0.95
 }
 
 
