@@ -28,6 +28,7 @@ LEGACY_VALUES: dict[str, Any] = {
     "skate_weight": 0.0,
     "start_height_noise_m": 0.0,
     "heading_weight": 0.0,
+    "goal_end_weight": 0.0,
 }
 
 
@@ -80,6 +81,13 @@ class ModelConfig:
     # (no travel, no path cost) the same weight
     heading_weight: float = 1.0
     heading_scale_rad: float = 0.2
+    # L1 between where a prior draw (the sampling path, z ~ p(z | c)) ends and the goal it was
+    # given, position / path_scale_m + heading / heading_scale_rad, in clips whose goal is kept.
+    # The posterior reconstruction alone never trains the draws generation uses to arrive: the
+    # session-5 checkpoint reached 56 % of goals and its jump draws rose 0.1-0.3 m where the goal
+    # was 0.3-1.0 m up. 1.0 weighs a 0.15 m miss (the goal bar) as 1.5, as much as a path that is
+    # 15 cm off in every frame
+    goal_end_weight: float = 1.0
     cdd_limb_points: int = 32  # limb points used by L_CDD (strided subset, for CPU speed)
     cdd_bg_points: int = 512  # background points used by L_CDD (strided subset, for CPU speed)
     cdd_frame_stride: int = 4  # frames used by L_CDD: t = 0, s, 2s, ..., T
@@ -173,8 +181,8 @@ class ModelConfig:
             raise ValueError("cdd_unit_m must be positive")
         if self.heading_scale_rad <= 0 or self.heading_weight < 0:
             raise ValueError("heading_scale_rad must be positive and heading_weight >= 0")
-        if self.cdd_prior_weight < 0:
-            raise ValueError("cdd_prior_weight must be >= 0")
+        if self.cdd_prior_weight < 0 or self.goal_end_weight < 0:
+            raise ValueError("cdd_prior_weight and goal_end_weight must be >= 0")
         if self.time_dim % 2:
             raise ValueError("time_dim must be even")
         if self.history_frames < 0:

@@ -57,6 +57,20 @@ def heading_error(g_pred: Tensor, g: Tensor) -> Tensor:
     return torch.atan2(cross, dot).abs().flatten(1).mean(dim=1)
 
 
+def goal_end_error(g_pred: Tensor, g: Tensor, scale_m: float, scale_rad: float) -> Tensor:
+    """How far the last pose of g_pred misses the last pose of g (the hindsight goal): position
+    L1 / ``scale_m`` + heading difference / ``scale_rad``, root poses [B, T, 4, 4] -> [B].
+
+    Example:
+        >>> g = torch.eye(4).repeat(1, 3, 1, 1)
+        >>> off = g.clone(); off[:, -1, 0, 3] = 0.3
+        >>> round(float(goal_end_error(off, g, 0.1, 0.2)[0]), 4), float(goal_end_error(g, g, 0.1, 0.2)[0])
+        (3.0, 0.0)
+    """
+    pos = (g_pred[:, -1, :3, 3] - g[:, -1, :3, 3]).abs().sum(dim=-1) / scale_m
+    return pos + heading_error(g_pred[:, -1:], g[:, -1:]) / scale_rad
+
+
 def limb_chamfer(g: Tensor, p_limb: Tensor, p_bg: Tensor) -> Tensor:
     """Chamfer(G_t P_limb, P_bg) per frame: g [B, F, 4, 4], p_limb [B, N, 3], p_bg [B, M, 3] -> [B, F].
 

@@ -11,7 +11,7 @@ from pets_usd.core.easing import smoothstep
 from pets_usd.core.geometry.se3 import invert_rigid, rigid_from_9d, rigid_to_9d
 from pets_usd.model.articulation_vae import ArticulationVAE
 from pets_usd.model.config import ModelConfig
-from pets_usd.model.losses import floating_loss, heading_error, kl_normal_normal, l1, paw_losses
+from pets_usd.model.losses import floating_loss, goal_end_error, heading_error, kl_normal_normal, l1, paw_losses
 from pets_usd.model.trajectory_vae import TrajectoryVAE
 
 IDENTITY_9D = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
@@ -157,7 +157,7 @@ class MotionModel(nn.Module):
 
         Returns:
             dict with "loss" (scalar) and per-term batch means ("recon_dg", "path", "kl_g", "cdd",
-            "cdd_prior", "recon_a", "kl_a", "heading"; the two floating terms in ``cfg.cdd_unit_m``), plus
+            "cdd_prior", "goal_end", "recon_a", "kl_a", "heading"; the two floating terms in ``cfg.cdd_unit_m``), plus
             "g_pred" [B, T+1, 4, 4] and "a_pred" [B, T+1, J, 3].
         """
         cfg = self.cfg
@@ -179,17 +179,23 @@ class MotionModel(nn.Module):
         loss_g = recon_dg + cfg.path_weight * path + cfg.kl_trajectory * kl_g
         if cfg.heading_weight > 0:
             loss_g = loss_g + cfg.heading_weight * heading
-        cdd = cdd_prior = torch.zeros(B, device=g.device)
+        cdd = cdd_prior = goal_end = torch.zeros(B, device=g.device)
+        g_prior = None
+        if (cfg.use_cdd and cfg.cdd_prior_weight > 0) or cfg.goal_end_weight > 0:
+            z0 = mu_p if z_prior is None else mu_p + z_prior * (0.5 * lv_p).exp()
+            g_prior = self._decode_trajectory(g[:, 0], z0, cond)
         if cfg.use_cdd:
             p_limb = self._strided_subset(batch["p_limb"], cfg.cdd_limb_points)
             p_bg = self._strided_subset(batch["p_bg"], cfg.cdd_bg_points)
             cdd = floating_loss(g, g_pred, p_limb, p_bg, cfg.cdd_frame_stride) / cfg.cdd_unit_m
             loss_g = loss_g + cfg.cdd_weight * cdd
             if cfg.cdd_prior_weight > 0:
-                z0 = mu_p if z_prior is None else mu_p + z_prior * (0.5 * lv_p).exp()
-                g_prior = self._decode_trajectory(g[:, 0], z0, cond)
                 cdd_prior = floating_loss(g, g_prior, p_limb, p_bg, cfg.cdd_frame_stride) / cfg.cdd_unit_m
                 loss_g = loss_g + cfg.cdd_prior_weight * cdd_prior
+        if cfg.goal_end_weight > 0 and "goal_mask" in batch:
+            kept = batch["goal_mask"][:, 0] * (1.0 if goal_keep is None else goal_keep)
+            goal_end = kept * goal_end_error(g_prior, g, cfg.path_scale_m, cfg.heading_scale_rad)
+            loss_g = loss_g + cfg.goal_end_weight * goal_end
         # articulation VAE, conditioned on the ground-truth trajectory (teacher forcing), or on the
         # decoded one (no gradient) in a share of clips
         J3 = cfg.num_joints * 3
@@ -224,6 +230,7 @@ class MotionModel(nn.Module):
             "kl_g": kl_g.mean(),
             "cdd": cdd.mean(),
             "cdd_prior": cdd_prior.mean(),
+            "goal_end": goal_end.mean(),
             "recon_a": recon_a.mean(),
             "kl_a": kl_a.mean(),
             "paw": paw.mean(),

@@ -39,7 +39,7 @@ from pets_usd.model.motion_model import MotionModel
 log = logging.getLogger(__name__)
 
 BATCH_KEYS = ("p_bg", "p_limb", "d_fg", "g", "dg", "a", "jump", "labels", "goal", "goal_mask", "goal_label", "goal_heading", "a_prev", "hist", "rest")
-LOSS_KEYS = ("loss", "recon_dg", "path", "heading", "kl_g", "cdd", "cdd_prior", "recon_a", "kl_a", "paw", "skate")
+LOSS_KEYS = ("loss", "recon_dg", "path", "heading", "kl_g", "cdd", "cdd_prior", "goal_end", "recon_a", "kl_a", "paw", "skate")
 
 
 @dataclass
@@ -62,6 +62,10 @@ class TrainConfig:
     grad_clip: float = 1.0
     augment_draws: int = 2  # passes over an augmenting dataset held in memory; epoch e uses pass e % draws
     num_threads: int = 0  # torch.set_num_threads (0 = leave as is)
+    # each training window with a jump frame is read this many times per epoch (1 = as often as
+    # the rest). Jumps are about 5 % of the windows and the session-5 checkpoint underfit them:
+    # its draws rose 0.1-0.3 m where the ground truth rose 0.3-1.0 m, on training windows too
+    jump_repeat: int = 4
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -73,8 +77,8 @@ class TrainConfig:
         if unknown:
             raise ValueError(f"unknown train config keys: {', '.join(unknown)}")
         cfg = cls(**d)
-        if cfg.steps < 0 or cfg.batch_size < 1 or cfg.lr <= 0:
-            raise ValueError("steps >= 0, batch_size >= 1 and lr > 0 are required")
+        if cfg.steps < 0 or cfg.batch_size < 1 or cfg.lr <= 0 or cfg.jump_repeat < 1:
+            raise ValueError("steps >= 0, batch_size >= 1, lr > 0 and jump_repeat >= 1 are required")
         return cfg
 
 
@@ -158,6 +162,18 @@ def _epoch_perm(epoch: int, n: int, seed: int) -> list[int]:
             _PERM_CACHE.clear()
         _PERM_CACHE[key] = torch.randperm(n, generator=torch.Generator().manual_seed(seed * 7919 + epoch)).tolist()
     return _PERM_CACHE[key]
+
+
+def epoch_order(jump: torch.Tensor, repeat: int) -> list[int]:
+    """Training-set indices one epoch reads: every window once, those with a jump frame
+    (``jump`` [N, T+1] bool) ``repeat`` times.
+
+    Example:
+        >>> epoch_order(torch.tensor([[False, False], [False, True], [False, False]]), 3)
+        [0, 1, 1, 1, 2]
+    """
+    has_jump = jump.flatten(1).any(dim=1).tolist()
+    return [i for i, j in enumerate(has_jump) for _ in range(repeat if j else 1)]
 
 
 def make_batch(draws: Sequence[Mapping[str, torch.Tensor]], items: Sequence[tuple[int, int]]) -> dict[str, torch.Tensor]:
@@ -315,7 +331,7 @@ def train(
             raise InputError(run_dir, "nothing to resume (no state.json)")
         doc = json.loads(sj.read_text())
         model_cfg = ModelConfig.from_saved(doc["model"])
-        tc = TrainConfig.from_dict(doc["train"])
+        tc = TrainConfig.from_dict({"jump_repeat": 1, **doc["train"]})  # runs saved before it read each window once
         if train_cfg is not None and train_cfg.steps != tc.steps:
             tc = dataclasses.replace(tc, steps=train_cfg.steps)  # allow extending a run
         train_cfg = tc
@@ -343,7 +359,8 @@ def train(
     draws = [stack_clips(train_set, tr_idx, progress and dist_info.main) for _ in range(train_cfg.augment_draws if augmenting else 1)]
     data = draws[0]
     val_data = stack_clips(val_source, va_idx[: train_cfg.max_val_clips], progress and dist_info.main) if va_idx else {}
-    n = len(tr_idx)
+    order = epoch_order(data["jump"], train_cfg.jump_repeat) if "jump" in data else list(range(len(tr_idx)))
+    n = len(order)
 
     model = MotionModel(model_cfg)
     model.set_statistics(data["dg"] if "dg" in data else _dg(data["g"]), data["a"])
@@ -354,7 +371,7 @@ def train(
     model.to(dist_info.device)
     run_dir.mkdir(parents=True, exist_ok=True)
     info = dict(info or {})
-    info.update({"train_clips": n, "val_clips": len(va_idx), "world_size": dist_info.world})
+    info.update({"train_clips": len(tr_idx), "epoch_reads": n, "val_clips": len(va_idx), "world_size": dist_info.world})
     if dist_info.main and not resume:
         atomic_write_text(run_dir / "config.json", json.dumps({"model": model_cfg.to_dict(), "train": train_cfg.to_dict()}, indent=2, sort_keys=True) + "\n", force=True)
 
@@ -370,7 +387,7 @@ def train(
     model.train()
     last = {}
     for step in range(start, end):
-        items = global_batch(step, train_cfg.batch_size, n, train_cfg.seed)
+        items = [(e, order[i]) for e, i in global_batch(step, train_cfg.batch_size, n, train_cfg.seed)]
         batch = make_batch(draws, [items[p] for p in positions])
         batch = {k: v.to(dist_info.device) for k, v in batch.items()}
         eps_g, eps_a, z_prior, aux = (x.to(dist_info.device) for x in latent_noise(model_cfg, train_cfg.seed, step, positions))

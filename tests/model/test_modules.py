@@ -169,3 +169,24 @@ def test_goal_heading_enters_the_condition_only_with_a_goal():
     assert torch.equal(code(on, None), code(on, ahead))  # default: the start heading
     legacy = TrajectoryVAE(tiny_config(goal_heading=False))
     assert legacy.mlp_goal[0].in_features == vae.mlp_goal[0].in_features - 2
+
+
+def test_goal_end_trains_the_prior_draw_where_the_goal_is_kept():
+    b = stack([synthetic_clip(i) for i in range(4)])
+    b["goal"] = b["g"][:, -1, :3, 3].clone()
+    b["goal_mask"] = torch.ones(4, 1)
+    b["goal_label"] = torch.ones(4, dtype=torch.long)
+    b["goal_heading"] = torch.tensor([[0.0, 1.0]] * 4)
+    torch.manual_seed(0)
+    m = MotionModel(tiny_config())
+    m.set_statistics(b["dg"], b["a"])
+    eps = (torch.randn(4, 8), torch.randn(4, 8), torch.randn(4, 8))
+    keep_two = torch.tensor([[0.9, 0.9], [0.9, 0.9], [0.1, 0.9], [0.1, 0.9]])  # goal dropout 0.25: clips 2, 3 lose it
+    out = m(b, *eps, aux=keep_two)
+    assert out["goal_end"] > 0
+    # the term is the mean over clips of the kept ones' misses: dropping every goal zeroes it
+    assert m(b, *eps, aux=torch.full((4, 2), 0.1))["goal_end"] == 0
+    # it reaches the prior (the sampling path), which the posterior's terms never train
+    out["goal_end"].backward()
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in m.trajectory.prior_head.parameters())
+    assert MotionModel(tiny_config(goal_end_weight=0.0))(b, *eps, aux=keep_two)["goal_end"] == 0

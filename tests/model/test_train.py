@@ -14,7 +14,7 @@ import torch
 
 from pets_usd.core.errors import OutputExistsError
 from pets_usd.model import load_model
-from pets_usd.model.train import TrainConfig, global_batch, split_indices, train
+from pets_usd.model.train import TrainConfig, epoch_order, global_batch, split_indices, train
 from tests.model.conftest import synthetic_clip, tiny_config
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -178,3 +178,14 @@ def test_cli_torchrun_ddp_on_real_corpus(tiny_corpus, tmp_path):
     a, b = _weights(tmp_path / "ddp"), _weights(tmp_path / "one")
     for k in a:
         assert torch.allclose(a[k], b[k], atol=1e-5, rtol=1e-4), k
+
+
+def test_jump_windows_are_read_jump_repeat_times_per_epoch():
+    jump = torch.zeros(5, 17, dtype=torch.bool)
+    jump[1, 8] = jump[4, 0] = True
+    order = epoch_order(jump, 4)
+    assert [order.count(i) for i in range(5)] == [1, 4, 1, 1, 4]
+    assert epoch_order(jump, 1) == list(range(5))
+    # one epoch of global batches over that order reads each jump window four times
+    seen = [order[i] for s in range(len(order)) for _, i in global_batch(s, 1, len(order), 0)]
+    assert sorted(seen) == sorted(order)
