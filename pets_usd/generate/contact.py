@@ -2,10 +2,13 @@
 
 A standard motion clean-up step, applied by the generator after the model (switch it off with
 ``GenerateConfig(contact_cleanup=False)`` / ``--no-contact-cleanup`` to see the raw model
-output). Only the root height changes: per frame, the root moves vertically so that the
+output). :func:`ground_root_heights` moves the root vertically, per frame, so that the
 planted (slow) paws' soles meet the support surface under them; frames with no planted paw
 (flight) take the offset interpolated from their neighbours, so jump arcs keep their shape
 relative to take-off and landing; no paw is left below the surface beneath it.
+:func:`plant_paws` then re-solves the legs so planted paws rest flat on that surface, and
+:func:`clear_paws` moves a paw that went sideways into furniture (a chair leg, the side of a bed)
+horizontally out of it, which no vertical move can undo.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from pets_usd.core.kinematics.legs import (
     paw_sole_heights,
     solve_legs,
 )
-from pets_usd.core.kinematics.skinning import joint_world_positions
+from pets_usd.core.kinematics.skinning import forward_kinematics, joint_world_positions
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.core.species.quad import Skeleton
 
@@ -199,3 +202,89 @@ def plant_paws(root: np.ndarray, so3: np.ndarray, fps: float, skeleton: Skeleton
     pull = np.where(r > r_max, r_max / np.maximum(r, 1e-12), 1.0)
     target[..., [0, 2]] -= (weight * (1.0 - pull))[..., None] * out
     return solve_legs(skeleton, legs, root, so3, target, np.repeat(yaw_only[:, None], len(legs), 1))
+
+
+#: Directions (evenly spaced) a free spot is looked for in around a paw inside furniture.
+CLEAR_DIRECTIONS = 16
+#: Rings (evenly spaced out to the paw's length) a free spot is looked for on: a 0.45 m cat's fore paw
+#: (5.6 cm) in 7 mm steps, finer than the 0.5-2.5 cm the bedroom's chair legs took its paws in.
+CLEAR_RINGS = 8
+
+
+def _nearest_free(query, points: np.ndarray, reach: np.ndarray, inside_fn) -> np.ndarray:
+    """Horizontal offset [N, 3] from each point [N, 3] to the nearest spot (of :data:`CLEAR_RINGS` rings
+    out to ``reach`` [N], :data:`CLEAR_DIRECTIONS` directions) that is not inside furniture and whose
+    next ring outwards is not either (a spot with room, not a sliver); zero where none is."""
+    angles = 2 * np.pi * np.arange(CLEAR_DIRECTIONS) / CLEAR_DIRECTIONS
+    dirs = np.stack([np.cos(angles), np.zeros_like(angles), np.sin(angles)], 1)  # [D, 3]
+    radii = np.arange(1, CLEAR_RINGS + 2) / CLEAR_RINGS  # [R + 1], the last ring only checks room beyond
+    spots = points[:, None, None] + reach[:, None, None, None] * radii[None, :, None, None] * dirs[None, None]
+    free = ~inside_fn(spots.reshape(-1, 3)).reshape(spots.shape[:3])  # [N, R + 1, D]
+    ok = free[:, :-1] & free[:, 1:]
+    out = np.zeros_like(points)
+    for i in range(len(points)):
+        hit = np.argwhere(ok[i])  # ring-major: the first is the nearest ring, its first direction
+        if len(hit):
+            r, d = hit[0]
+            out[i] = reach[i] * radii[r] * dirs[d]
+    return out
+
+
+def clear_paws(root: np.ndarray, so3: np.ndarray, fps: float, skeleton: Skeleton, query: SceneQuery,
+               blend_frames: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Articulation [T, J, 3] with paws that are inside furniture moved horizontally out of it, and which
+    paws [T, 4] are inside furniture after it.
+
+    The vertical clean-up (:func:`ground_root_heights`, :func:`plant_paws`) cannot undo a paw that goes
+    sideways into the side of a chair leg or a bed; here each paw joint inside a closed object
+    (:func:`pets_usd.generate.evaluate_scene.paws_inside`, the measure the scene evaluation uses) is
+    moved to the nearest spot with room around it (:func:`_nearest_free`) no farther than its own
+    length from its end joint (a paw is shifted by less than itself, never carried away), its leg
+    re-solved by the project's leg IK with the paw's orientation kept. The shift rises and falls
+    linearly over ``blend_frames`` frames either side of the frames that need it, so neither a swing
+    nor a planted phase jumps.
+    """
+    from pets_usd.generate.evaluate_scene import paws_inside
+
+    legs = leg_chains(skeleton)
+    paw_idx = [leg.paw for leg in legs]
+    end_idx = [leg.end for leg in legs]
+    joints = joint_world_positions(skeleton, so3, root)
+    paws = joints[:, paw_idx]  # [T, 4, 3]
+    t, p = paws.shape[:2]
+    inside = paws_inside(query, paws.reshape(-1, 3)).reshape(t, p)
+    if not inside.any():
+        return so3, inside
+    rest = skeleton.rest_positions
+    reach = np.array([np.linalg.norm(rest[leg.paw] - rest[leg.end]) for leg in legs])
+    ti, pi = np.nonzero(inside)
+    shift = np.zeros((t, p, 3))
+    shift[ti, pi] = _nearest_free(query, paws[ti, pi], reach[pi], lambda x: paws_inside(query, x))
+    need = np.linalg.norm(shift, axis=-1) > 0
+    if not need.any():
+        return so3, inside
+    # linear ramps either side of the frames that need a shift, each frame taking its nearest such frame's
+    frames = np.arange(t)
+    blended = np.zeros_like(shift)
+    for k in range(p):
+        idx = np.flatnonzero(need[:, k])
+        if not len(idx):
+            continue
+        nearest = idx[np.abs(frames[:, None] - idx[None]).argmin(1)]
+        w = np.clip(1.0 - np.abs(frames - nearest) / (blend_frames + 1), 0.0, 1.0)
+        blended[:, k] = w[:, None] * shift[nearest, k]
+    moved = np.flatnonzero(np.abs(blended).sum((1, 2)) > 0)
+    world = root[moved, None] @ forward_kinematics(rest, skeleton.parents, so3[moved])  # [M, J, 4, 4]
+    ends = world[:, end_idx]  # [M, 4, 4, 4]
+    paw_rot = ends[..., :3, :3]  # the end joint's world orientation carries the paw
+    ground = ends[..., :3, 3] - np.einsum("mkij,kj->mki", paw_rot, end_sole_offsets(skeleton, legs))
+    out = np.array(so3, dtype=np.float64)
+    solved = solve_legs(skeleton, legs, root[moved], so3[moved], ground + blended[moved], paw_rot)
+    for k, leg in enumerate(legs):  # a leg not shifted in a frame keeps its joints exactly
+        rows = moved[np.abs(blended[moved, k]).sum(1) > 0]
+        chain = [leg.upper, leg.middle, leg.end]  # the paw joint's own turn is kept: so is the paw's orientation
+        out[np.ix_(rows, chain)] = solved[np.ix_(np.searchsorted(moved, rows), chain)]
+    after = inside.copy()
+    after[moved] = paws_inside(query, joint_world_positions(skeleton, out[moved], root[moved])[:, paw_idx].reshape(-1, 3)
+                               ).reshape(len(moved), p)
+    return out, after

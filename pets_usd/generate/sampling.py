@@ -39,12 +39,18 @@ class GenerateConfig:
         time: time code at which the scene's transforms are read (None = earliest).
         use_cache: reuse the cached scene geometry of an unchanged stage.
         contact_cleanup: after each clip, move the root vertically so planted paws rest on the
-            support surface (see :mod:`pets_usd.generate.contact`); False = the raw model output
-            (on a pet whose legs are not the template's, retargeted onto its legs).
+            support surface and move paws that went into furniture out of it, and keep the best of
+            :data:`SCENE_CANDIDATES` latent draws (see :mod:`pets_usd.generate.contact`); False = the
+            raw model output, one draw per clip (on a pet whose legs are not the template's,
+            retargeted onto its legs).
         asset_paths: how the shot writes its references: ``"auto"`` (relative under the shot's
             folder, absolute elsewhere), ``"relative"`` or ``"absolute"``
             (:func:`pets_usd.usd.shot.shot_asset_path`).
         clip_stride: model frames each chained clip adds (:func:`chain_stride`; None: 3/4 of T).
+        widest_start: an automatic start is the first of :data:`AUTO_START_SPOTS` valid spots from
+            which the pet can walk over the most ground (:func:`_widest_start`), not the first valid
+            spot drawn. Off by default: it changes where auto-started shots (and the motion metrics
+            measured on them) start.
     """
 
     samples: int = 3
@@ -56,6 +62,7 @@ class GenerateConfig:
     contact_cleanup: bool = True
     asset_paths: str = "auto"
     clip_stride: int | None = None
+    widest_start: bool = False
 
 
 @dataclass
@@ -219,17 +226,17 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             (:func:`chain_stride`; None: the default share of the model's T).
         ease_seams: each clip's first root steps ease from the steps the clip before it had
             decoded for the same frames (:func:`pets_usd.model.motion_model.ease_from_steps`).
-        candidates: latent draws per clip when ``query`` is given; the one whose paws are inside
-            furniture in the fewest kept frames is chained (ties: the first). None:
-            :data:`SCENE_CANDIDATES` with a ``query``, 1 without (the raw model output).
+        candidates: latent draws per clip when ``query`` is given; the one whose kept motion (on
+            the pet's legs, after the clean-up) has a paw inside furniture in the fewest frames is
+            chained (:func:`_fewest_paws_inside`). None: :data:`SCENE_CANDIDATES` with a ``query``, 1
+            without (the raw model output).
 
     The model's joint angles are the template cat's (at the pet's body scale); a pet whose legs are
     not the template's has them retargeted onto its own legs before any clean-up
     (:func:`pets_usd.core.kinematics.retarget.retarget_legs`), the model starting from the
     template's stance.
     """
-    from pets_usd.core.kinematics.retarget import needs_retarget, retarget_legs, source_skeleton
-    from pets_usd.generate.contact import ground_root_heights, plant_paws
+    from pets_usd.core.kinematics.retarget import needs_retarget, source_skeleton
 
     timings = {} if timings is None else timings
     timings.setdefault("sampling", 0.0)
@@ -288,17 +295,15 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             timings["model"] += time.perf_counter() - t1
             worlds = [np.stack([_orthonormal(m) for m in cond["start_frame"] @ from_body_units(gk.double().numpy(), cond["body_scale"])])
                       for gk in g[:, : keep + 1]]
-            pick = 0 if draws == 1 else _fewest_paws_inside(worlds, a[:, : keep + 1].double().numpy(), model_skeleton, query)
+            kept = functools.partial(_kept_clip, template.skeleton, source, query, cfg.fps)
+            if draws == 1:
+                pick, (world, art, _) = 0, kept(worlds[0], a[0, : keep + 1].double().numpy())
+            else:
+                pick, (world, art) = _fewest_paws_inside(worlds, a[:, : keep + 1].double().numpy(), model_skeleton,
+                                                         template.skeleton, query, kept)
             g, a = g[pick : pick + 1], a[pick : pick + 1]
             prefix = relative_steps(g[:, keep:])[0]  # what this clip planned past the seam
             g, a = g[:, : keep + 1], a[:, : keep + 1]
-            world = worlds[pick]
-            art = a[0].double().numpy()
-            if source is not None:
-                art = retarget_legs(template.skeleton, world, art, source)
-            if query is not None:
-                world = ground_root_heights(world, art, cfg.fps, template.skeleton, query)
-                art = plant_paws(world, art, cfg.fps, template.skeleton, query)
             roots.append(world[1:])
             arts.append(art[1:])
             pose = _orthonormal(world[-1])
@@ -319,17 +324,60 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
 SCENE_CANDIDATES = 4
 
 
-def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, skeleton, query) -> int:
-    """Index of the candidate clip (root poses [F, 4, 4], joint angles arts [K, F, J, 3]) whose paws
-    are inside furniture (:func:`pets_usd.generate.evaluate_scene.paws_inside`) in the fewest frames."""
+def _kept_clip(skeleton, source, query, fps: float, world: np.ndarray, art: np.ndarray):
+    """What a decoded clip (root poses [F, 4, 4], the model's joint angles [F, J, 3]) becomes on the pet:
+    (root poses, joint angles, which paws [F, 4] are inside furniture or None when not tested),
+    retargeted onto its legs (``source`` not None) and, with a ``query``, through the contact clean-up
+    (:func:`~pets_usd.generate.contact.ground_root_heights`, :func:`~pets_usd.generate.contact.plant_paws`,
+    :func:`~pets_usd.generate.contact.clear_paws`)."""
+    from pets_usd.core.kinematics.retarget import retarget_legs
+    from pets_usd.generate.contact import clear_paws, ground_root_heights, plant_paws
+
+    if source is not None:
+        art = retarget_legs(skeleton, world, art, source)
+    inside = None
+    if query is not None:
+        world = ground_root_heights(world, art, fps, skeleton, query)
+        art = plant_paws(world, art, fps, skeleton, query)
+        art, inside = clear_paws(world, art, fps, skeleton, query)
+    return world, art, inside
+
+
+def _paws_inside_of(query, paws: np.ndarray) -> np.ndarray:
+    """bool [..., P]: which paws [..., P, 3] are inside furniture."""
     from pets_usd.generate.evaluate_scene import paws_inside
+
+    return paws_inside(query, paws.reshape(-1, 3)).reshape(paws.shape[:-1])
+
+
+def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skeleton, skeleton, query,
+                        kept) -> tuple[int, tuple[np.ndarray, np.ndarray]]:
+    """The candidate clip (root poses [K][F, 4, 4], the model's joint angles arts [K, F, J, 3]) whose kept
+    motion (``kept(world, art)`` -> (root, joint angles, inside paws or None), :func:`_kept_clip`: on the
+    pet's legs, after the clean-up) has a paw of ``skeleton`` inside furniture
+    (:func:`pets_usd.generate.evaluate_scene.paws_inside`, what the scene evaluation counts) in the
+    fewest frames: its index and that motion (root, joint angles).
+
+    The candidates are ranked by their raw paws (``model_skeleton`` posed with the model's angles,
+    one batched test); the kept motion is made in that order until one keeps every paw clear (ties:
+    the earlier in the ranking, then the first drawn), so a clip in open space costs one clean-up.
+    Scoring the raw paws alone left paws in furniture that the clean-up and the pet's own legs put
+    there (bedroom, 3 x 6 s: rigged stretch cat 4.6 % of frames, 1.3 % scored on the kept motion).
+    """
     from pets_usd.model.locomotion import paw_positions
 
-    counts = []
-    for world, art in zip(worlds, arts):
-        paws = paw_positions(world, art, skeleton)
-        counts.append(int(paws_inside(query, paws.reshape(-1, 3)).reshape(paws.shape[:2]).any(1).sum()))
-    return int(np.argmin(counts))
+    raw = _paws_inside_of(query, np.stack([paw_positions(w, a, model_skeleton) for w, a in zip(worlds, arts)])).any(2).sum(1)
+    best = None
+    for k in np.argsort(raw, kind="stable"):
+        world, art, inside = kept(worlds[k], arts[k])
+        if inside is None:
+            inside = _paws_inside_of(query, paw_positions(world, art, skeleton))
+        count = int(inside.any(1).sum())
+        if best is None or count < best[0]:
+            best = (count, int(k), (world, art))
+        if count == 0:
+            break
+    return best[1], best[2]
 
 
 def standing_start(skeleton, start_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -427,12 +475,14 @@ def generate(
     query = SceneQuery(scene_mesh, template.skeleton.body_length, float(template.points[:, 1].max()))
     rng = np.random.default_rng([config.seed, 7919])
     if auto_start:
-        cands = query.candidate_starts(1, rng)
+        cands = query.candidate_starts(AUTO_START_SPOTS if config.widest_start else 1, rng)
         if len(cands) == 0:
             raise InputError(scene, "no supported start spot found for the pet (no flat surface with room)")
+        best = _widest_start(cands, query, template.skeleton.body_scale,
+                             _scene_key(stage, config) if config.use_cache else None) if config.widest_start else 0
         start_pose = np.eye(4)
-        start_pose[:3, :3] = _yaw(cands[0, 3])
-        start_pose[:3, 3] = cands[0, :3]
+        start_pose[:3, :3] = _yaw(cands[best, 3])
+        start_pose[:3, 3] = cands[best, :3]
     else:
         pos, yaw = parse_start(start) if isinstance(start, str) else (np.asarray(start[:3], float), np.radians(start[3]) if len(start) > 3 else 0.0)
         start_pose = start_pose_from_stage(pos, yaw, frame)
@@ -452,11 +502,10 @@ def generate(
     num_frames = int(round(config.seconds * model.cfg.fps)) + 1
     t0 = time.perf_counter()
     from pets_usd.generate.goals import plan_shot
-    from pets_usd.usd.scene_cache import stage_key
 
     plan = plan_shot(stage, str(scene), query, template.skeleton, start_pose, direction, frame,
                      model.cfg.num_steps / model.cfg.fps, config.seed, wander,
-                     stage_key(stage, config.time, ()) if config.use_cache else None, config.time,
+                     _scene_key(stage, config) if config.use_cache else None, config.time,
                      advance_seconds=chain_stride(model.cfg, config.clip_stride) / model.cfg.fps)
     timings["affordances"] = time.perf_counter() - t0
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
@@ -475,6 +524,37 @@ def generate(
                                   goals=plan.shot_goals, asset_paths=config.asset_paths))
     timings["authoring"] = time.perf_counter() - t0
     return GenerateResult(output, anim_paths, dict(zip(anim_paths, motions)), start_pose, timings, from_cache, plan)
+
+
+def _scene_key(stage, config: GenerateConfig) -> str:
+    from pets_usd.usd.scene_cache import stage_key
+
+    return stage_key(stage, config.time, ())
+
+
+#: Valid start spots an automatic start chooses among (:func:`_widest_start`).
+AUTO_START_SPOTS = 8
+
+
+def _widest_start(spots: np.ndarray, query, body_scale: float, scene_key: str | None) -> int:
+    """Index of the start spot [N, 4] from which the pet can walk over the most ground: the first of those
+    whose nearest affordance node (:mod:`pets_usd.generate.affordances`, the graph the wandering planner
+    routes on, cached under ``scene_key`` as the planner's) reaches the most nodes without a jump.
+
+    A scanned room's floor runs on past its walls in slivers (the Van Gogh bedroom's, 27 cm wide behind
+    its left wall, with holes): a small cat fits there, and a start drawn on one kept it outside the
+    room, over a floor full of holes, for the whole shot.
+    """
+    from pets_usd.generate.affordances import cached_affordances
+
+    if len(spots) < 2:
+        return 0
+    aff, _ = cached_affordances(query, scene_key, body_scale)
+    if aff.num_nodes == 0:
+        return 0
+    # the node the planner wanders from (its nearest)
+    sizes = [int(aff.reachable_from(aff.nearest_node(spot[:3]), walk_only=True).sum()) for spot in spots]
+    return int(np.argmax(sizes))
 
 
 def _yaw(angle: float) -> np.ndarray:

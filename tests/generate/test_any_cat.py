@@ -35,15 +35,18 @@ WITHIN_3CM = 0.95
 INSIDE_FRAMES = 0.02
 RATIO = (0.7, 1.3)
 # Cells that miss the contact lines with the shipped checkpoint (session 5: goal heading, heading loss) and the
-# session-5 generator (4 latent draws per clip, walk-only wandering, waypoints in sight), measured 2026-12-21 with
-# evaluate_scene.measure_motion (stance within 3 cm, share of frames with a paw inside furniture). The clean-up
-# moves the root and the paws vertically only, so a paw that goes sideways into furniture stays there:
+# session-6 generator (of 4 latent draws per clip the one whose *kept* paws -- on the pet's legs, after the clean-up --
+# are inside furniture in the fewest frames; the clean-up moves a paw that went into a furniture side out of it,
+# contact.clear_paws), measured 2026-12-22 with evaluate_scene.measure_motion (stance within 3 cm, share of frames with
+# a paw inside furniture). Every cell now has no paw inside furniture after the clean-up (0.000; before: 0.8 m 0.039,
+# legs -25 % 0.024, stretch 0.046, Lab4D 0.046 in the bedroom). The matrix fixture (36 generations) took 7.4 and
+# 18.5 min on 2 cores beside a training run (nice 19; the cells run about 10x faster on an idle machine: ~2.5 min).
 FAILING_TODAY = {
-    "scaled 0.3 m / bedroom",  # (0.711, 0.000): raw 0.577; the small cat's soles hang over the bedroom's clutter
-    "scaled 0.8 m / bedroom",  # (0.951, 0.039): a paw into the side of furniture
-    "legs -25 % / bedroom",  # (1.000, 0.024): as above
-    "rigged stretch / bedroom",  # (0.978, 0.046): as above
-    "Lab4D cat / bedroom",  # (0.984, 0.046): as above
+    # (0.711, 0.000): raw 0.577. Not clutter: its automatic start (the first valid spot drawn) is behind the bedroom's
+    # left wall, on the 27 cm sliver of scanned floor that runs on past it, full of holes (no surface under the paw:
+    # no sole is within 3 cm of anything). GenerateConfig(widest_start=True) starts it in the room: (0.999, 0.000);
+    # it is off by default because it moves other auto starts too (the procedural room's template cat's).
+    "scaled 0.3 m / bedroom",
 }
 # Cells whose raw moving fraction or stride is outside 0.7-1.3x the template's (same measurement;
 # ratios moving, stride). In the procedural room the template cat barely moves with these seeds

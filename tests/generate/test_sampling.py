@@ -176,9 +176,11 @@ def test_auto_start_picks_a_supported_spot(workdir, tmp_path):
 
 
 def test_of_the_latent_draws_the_clip_clear_of_furniture_is_chained():
-    """With the scene checked, the draw whose paws are inside furniture in the fewest frames is kept:
+    """With the scene checked, the draw whose kept paws are inside furniture in the fewest frames is kept:
     of a walk through a box and the same walk beside it, the one beside it; ties keep the first."""
-    from pets_usd.generate.sampling import _fewest_paws_inside, standing_start
+    import functools
+
+    from pets_usd.generate.sampling import _fewest_paws_inside, _kept_clip, standing_start
     from pets_usd.generate.scene_query import SceneQuery
     from pets_usd.usd.scene import SceneMesh
 
@@ -197,6 +199,8 @@ def test_of_the_latent_draws_the_clip_clear_of_furniture_is_chained():
     beside = walk.copy()
     beside[:, 0, 3] += 1.2  # x 1.2: clear of the box
     arts = np.repeat(a0[None, None], 2, 0).repeat(frames, 1)
-    assert _fewest_paws_inside([walk, beside], arts, cat.skeleton, query) == 1
-    assert _fewest_paws_inside([beside, walk], arts, cat.skeleton, query) == 0
-    assert _fewest_paws_inside([beside, beside], arts, cat.skeleton, query) == 0
+    kept = functools.partial(_kept_clip, cat.skeleton, None, query, 30.0)
+    sk = cat.skeleton
+    assert _fewest_paws_inside([walk, beside], arts, sk, sk, query, kept)[0] == 1
+    assert _fewest_paws_inside([beside, walk], arts, sk, sk, query, kept)[0] == 0
+    assert _fewest_paws_inside([beside, beside], arts, sk, sk, query, kept)[0] == 0
