@@ -82,12 +82,14 @@ class ModelConfig:
     heading_weight: float = 1.0
     heading_scale_rad: float = 0.2
     # L1 between where a prior draw (the sampling path, z ~ p(z | c)) ends and the goal it was
-    # given, position / path_scale_m + heading / heading_scale_rad, in clips whose goal is kept.
-    # The posterior reconstruction alone never trains the draws generation uses to arrive: the
-    # session-5 checkpoint reached 56 % of goals and its jump draws rose 0.1-0.3 m where the goal
-    # was 0.3-1.0 m up. 1.0 weighs a 0.15 m miss (the goal bar) as 1.5, as much as a path that is
-    # 15 cm off in every frame
-    goal_end_weight: float = 1.0
+    # given, position / path_scale_m + heading / heading_scale_rad, in clips whose goal is kept
+    # (the posterior reconstruction alone never trains the draws generation uses to arrive). Off
+    # in the shipped checkpoint. Measured in session 6 (same corpus, 4000 steps, with jump_repeat
+    # 4): weight 1.0 raised goals reached from 56 % / 42 % to 69 % / 44 % (procedural / bedroom) and
+    # jump_up landings from 0 + 1 to 6 + 6 of 19 + 19, but the raw whole shots stopped stepping
+    # (planted while moving 0.76 -> 0.31 / 0.74 -> 0.41, stride within the law 91 % -> 36 %);
+    # weight 0.1 kept neither the goals (44 % / 48 %, 1 + 1 landings) nor the gait (planted 0.55 / 0.44)
+    goal_end_weight: float = 0.0
     cdd_limb_points: int = 32  # limb points used by L_CDD (strided subset, for CPU speed)
     cdd_bg_points: int = 512  # background points used by L_CDD (strided subset, for CPU speed)
     cdd_frame_stride: int = 4  # frames used by L_CDD: t = 0, s, 2s, ..., T

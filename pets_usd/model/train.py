@@ -63,9 +63,9 @@ class TrainConfig:
     augment_draws: int = 2  # passes over an augmenting dataset held in memory; epoch e uses pass e % draws
     num_threads: int = 0  # torch.set_num_threads (0 = leave as is)
     # each training window with a jump frame is read this many times per epoch (1 = as often as
-    # the rest). Jumps are about 5 % of the windows and the session-5 checkpoint underfit them:
-    # its draws rose 0.1-0.3 m where the ground truth rose 0.3-1.0 m, on training windows too
-    jump_repeat: int = 4
+    # the rest; jumps are 166 of the 1909 training windows of the shipped corpus). Measured with 4
+    # (session 6): the raw gait degraded in both trainings that used it (ModelConfig.goal_end_weight)
+    jump_repeat: int = 1
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

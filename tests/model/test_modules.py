@@ -178,7 +178,7 @@ def test_goal_end_trains_the_prior_draw_where_the_goal_is_kept():
     b["goal_label"] = torch.ones(4, dtype=torch.long)
     b["goal_heading"] = torch.tensor([[0.0, 1.0]] * 4)
     torch.manual_seed(0)
-    m = MotionModel(tiny_config())
+    m = MotionModel(tiny_config(goal_end_weight=1.0))
     m.set_statistics(b["dg"], b["a"])
     eps = (torch.randn(4, 8), torch.randn(4, 8), torch.randn(4, 8))
     keep_two = torch.tensor([[0.9, 0.9], [0.9, 0.9], [0.1, 0.9], [0.1, 0.9]])  # goal dropout 0.25: clips 2, 3 lose it
@@ -189,4 +189,4 @@ def test_goal_end_trains_the_prior_draw_where_the_goal_is_kept():
     # it reaches the prior (the sampling path), which the posterior's terms never train
     out["goal_end"].backward()
     assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in m.trajectory.prior_head.parameters())
-    assert MotionModel(tiny_config(goal_end_weight=0.0))(b, *eps, aux=keep_two)["goal_end"] == 0
+    assert MotionModel(tiny_config())(b, *eps, aux=keep_two)["goal_end"] == 0  # off by default
