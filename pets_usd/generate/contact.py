@@ -211,7 +211,7 @@ CLEAR_DIRECTIONS = 16
 CLEAR_RINGS = 8
 
 
-def _nearest_free(query, points: np.ndarray, reach: np.ndarray, inside_fn) -> np.ndarray:
+def _nearest_free(points: np.ndarray, reach: np.ndarray, inside_fn) -> np.ndarray:
     """Horizontal offset [N, 3] from each point [N, 3] to the nearest spot (of :data:`CLEAR_RINGS` rings
     out to ``reach`` [N], :data:`CLEAR_DIRECTIONS` directions) that is not inside furniture and whose
     next ring outwards is not either (a spot with room, not a sliver); zero where none is."""
@@ -219,7 +219,7 @@ def _nearest_free(query, points: np.ndarray, reach: np.ndarray, inside_fn) -> np
     dirs = np.stack([np.cos(angles), np.zeros_like(angles), np.sin(angles)], 1)  # [D, 3]
     radii = np.arange(1, CLEAR_RINGS + 2) / CLEAR_RINGS  # [R + 1], the last ring only checks room beyond
     spots = points[:, None, None] + reach[:, None, None, None] * radii[None, :, None, None] * dirs[None, None]
-    free = ~inside_fn(spots.reshape(-1, 3)).reshape(spots.shape[:3])  # [N, R + 1, D]
+    free = ~inside_fn(spots)  # [N, R + 1, D]
     ok = free[:, :-1] & free[:, 1:]
     out = np.zeros_like(points)
     for i in range(len(points)):
@@ -252,14 +252,14 @@ def clear_paws(root: np.ndarray, so3: np.ndarray, fps: float, skeleton: Skeleton
     joints = joint_world_positions(skeleton, so3, root)
     paws = joints[:, paw_idx]  # [T, 4, 3]
     t, p = paws.shape[:2]
-    inside = paws_inside(query, paws.reshape(-1, 3)).reshape(t, p)
+    inside = paws_inside(query, paws)
     if not inside.any():
         return so3, inside
     rest = skeleton.rest_positions
     reach = np.array([np.linalg.norm(rest[leg.paw] - rest[leg.end]) for leg in legs])
     ti, pi = np.nonzero(inside)
     shift = np.zeros((t, p, 3))
-    shift[ti, pi] = _nearest_free(query, paws[ti, pi], reach[pi], lambda x: paws_inside(query, x))
+    shift[ti, pi] = _nearest_free(paws[ti, pi], reach[pi], lambda x: paws_inside(query, x))
     need = np.linalg.norm(shift, axis=-1) > 0
     if not need.any():
         return so3, inside
@@ -285,6 +285,5 @@ def clear_paws(root: np.ndarray, so3: np.ndarray, fps: float, skeleton: Skeleton
         chain = [leg.upper, leg.middle, leg.end]  # the paw joint's own turn is kept: so is the paw's orientation
         out[np.ix_(rows, chain)] = solved[np.ix_(np.searchsorted(moved, rows), chain)]
     after = inside.copy()
-    after[moved] = paws_inside(query, joint_world_positions(skeleton, out[moved], root[moved])[:, paw_idx].reshape(-1, 3)
-                               ).reshape(len(moved), p)
+    after[moved] = paws_inside(query, joint_world_positions(skeleton, out[moved], root[moved])[:, paw_idx])
     return out, after

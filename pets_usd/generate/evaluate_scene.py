@@ -144,8 +144,9 @@ def _enclosed(query, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def paws_inside(query, points: np.ndarray) -> np.ndarray:
-    """bool [N]: points [N, 3] inside a closed object (:func:`_enclosed`)."""
-    return _enclosed(query, points)[0]
+    """bool [...]: points [..., 3] inside a closed object (:func:`_enclosed`)."""
+    points = np.asarray(points)
+    return _enclosed(query, points.reshape(-1, 3))[0].reshape(points.shape[:-1])
 
 
 def _support_under(query, points: np.ndarray) -> np.ndarray:
@@ -210,7 +211,7 @@ def measure_motion(name: str, root: np.ndarray, so3: np.ndarray, fps: float, tem
     speed = np.maximum(loco.body_speed(root, fps), np.sqrt(loco.MOVING_FROUDE * loco.G * h))
     stance = loco.stance_mask(paws, speed, fps)
     near = stance & (np.where(np.isfinite(height), np.abs(height), np.inf) < STANCE_SURFACE_M)
-    inside = paws_inside(query, flat).reshape(f, p).any(1)
+    inside = paws_inside(query, paws).any(1)
     lowest = np.where(np.isfinite(height), height, np.inf).min(1)
     ok = np.isfinite(lowest)
     pen, flo = penetration_floating(torch.from_numpy(lowest[ok])) if ok.any() else (float("nan"), float("nan"))

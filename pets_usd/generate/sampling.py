@@ -343,13 +343,6 @@ def _kept_clip(skeleton, source, query, fps: float, world: np.ndarray, art: np.n
     return world, art, inside
 
 
-def _paws_inside_of(query, paws: np.ndarray) -> np.ndarray:
-    """bool [..., P]: which paws [..., P, 3] are inside furniture."""
-    from pets_usd.generate.evaluate_scene import paws_inside
-
-    return paws_inside(query, paws.reshape(-1, 3)).reshape(paws.shape[:-1])
-
-
 def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skeleton, skeleton, query,
                         kept) -> tuple[int, tuple[np.ndarray, np.ndarray]]:
     """The candidate clip (root poses [K][F, 4, 4], the model's joint angles arts [K, F, J, 3]) whose kept
@@ -364,14 +357,15 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
     Scoring the raw paws alone left paws in furniture that the clean-up and the pet's own legs put
     there (bedroom, 3 x 6 s: rigged stretch cat 4.6 % of frames, 1.3 % scored on the kept motion).
     """
+    from pets_usd.generate.evaluate_scene import paws_inside
     from pets_usd.model.locomotion import paw_positions
 
-    raw = _paws_inside_of(query, np.stack([paw_positions(w, a, model_skeleton) for w, a in zip(worlds, arts)])).any(2).sum(1)
+    raw = paws_inside(query, np.stack([paw_positions(w, a, model_skeleton) for w, a in zip(worlds, arts)])).any(2).sum(1)
     best = None
     for k in np.argsort(raw, kind="stable"):
         world, art, inside = kept(worlds[k], arts[k])
         if inside is None:
-            inside = _paws_inside_of(query, paw_positions(world, art, skeleton))
+            inside = paws_inside(query, paw_positions(world, art, skeleton))
         count = int(inside.any(1).sum())
         if best is None or count < best[0]:
             best = (count, int(k), (world, art))

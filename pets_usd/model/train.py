@@ -331,7 +331,7 @@ def train(
             raise InputError(run_dir, "nothing to resume (no state.json)")
         doc = json.loads(sj.read_text())
         model_cfg = ModelConfig.from_saved(doc["model"])
-        tc = TrainConfig.from_dict({"jump_repeat": 1, **doc["train"]})  # runs saved before it read each window once
+        tc = TrainConfig.from_dict(doc["train"])  # runs saved before jump_repeat read each window once: its default
         if train_cfg is not None and train_cfg.steps != tc.steps:
             tc = dataclasses.replace(tc, steps=train_cfg.steps)  # allow extending a run
         train_cfg = tc
