@@ -29,6 +29,7 @@ LEGACY_VALUES: dict[str, Any] = {
     "start_height_noise_m": 0.0,
     "heading_weight": 0.0,
     "goal_end_weight": 0.0,
+    "tilt_weight": 0.0,
 }
 
 
@@ -81,6 +82,10 @@ class ModelConfig:
     # (no travel, no path cost) the same weight
     heading_weight: float = 1.0
     heading_scale_rad: float = 0.2
+    # the same for the body's tilt (pitch and roll of the root, pets_usd.model.losses.tilt_error, in
+    # heading_scale_rad): the step-wise L1 alone leaves a sit's 0.3 rad nose-up pitch unreconstructed
+    # (shipped checkpoint, session 7: posterior end pitch 0.00 on 10 of 12 training windows that sit)
+    tilt_weight: float = 0.0
     # L1 between where a prior draw (the sampling path, z ~ p(z | c)) ends and the goal it was
     # given, position / path_scale_m + heading / heading_scale_rad, in clips whose goal is kept
     # (the posterior reconstruction alone never trains the draws generation uses to arrive). Off
@@ -181,8 +186,8 @@ class ModelConfig:
                 raise ValueError(f"{name} must be positive")
         if self.cdd_unit_m <= 0:
             raise ValueError("cdd_unit_m must be positive")
-        if self.heading_scale_rad <= 0 or self.heading_weight < 0:
-            raise ValueError("heading_scale_rad must be positive and heading_weight >= 0")
+        if self.heading_scale_rad <= 0 or self.heading_weight < 0 or self.tilt_weight < 0:
+            raise ValueError("heading_scale_rad must be positive, heading_weight and tilt_weight >= 0")
         if self.cdd_prior_weight < 0 or self.goal_end_weight < 0:
             raise ValueError("cdd_prior_weight and goal_end_weight must be >= 0")
         if self.time_dim % 2:

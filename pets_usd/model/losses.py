@@ -57,6 +57,22 @@ def heading_error(g_pred: Tensor, g: Tensor) -> Tensor:
     return torch.atan2(cross, dot).abs().flatten(1).mean(dim=1)
 
 
+def tilt_error(g_pred: Tensor, g: Tensor) -> Tensor:
+    """Mean tilt difference (about radians for small angles: the change in the vertical component of
+    the forward and right axes, i.e. sin(pitch) and sin(roll)) of root poses [B, T, 4, 4] -> [B].
+    The heading term sees yaw only; a sit pitches the body up and a lie or a jump arc tilts it.
+
+    Example:
+        >>> g = torch.eye(4).repeat(1, 2, 1, 1)
+        >>> c, s = torch.cos(torch.tensor(0.3)), torch.sin(torch.tensor(0.3))
+        >>> up = g.clone(); up[:, :, 1, 1], up[:, :, 1, 2], up[:, :, 2, 1], up[:, :, 2, 2] = c, s, -s, c
+        >>> round(float(tilt_error(up, g)[0]), 4), float(tilt_error(g, g)[0])
+        (0.2955, 0.0)
+    """
+    diff = (g_pred[..., 1, 0] - g[..., 1, 0]).abs() + (g_pred[..., 1, 2] - g[..., 1, 2]).abs()
+    return diff.flatten(1).mean(dim=1)
+
+
 def goal_end_error(g_pred: Tensor, g: Tensor, scale_m: float, scale_rad: float) -> Tensor:
     """How far the last pose of g_pred misses the last pose of g (the hindsight goal): position
     L1 / ``scale_m`` + heading difference / ``scale_rad``, root poses [B, T, 4, 4] -> [B].

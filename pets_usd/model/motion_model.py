@@ -11,7 +11,7 @@ from pets_usd.core.easing import smoothstep
 from pets_usd.core.geometry.se3 import invert_rigid, rigid_from_9d, rigid_to_9d
 from pets_usd.model.articulation_vae import ArticulationVAE
 from pets_usd.model.config import ModelConfig
-from pets_usd.model.losses import floating_loss, goal_end_error, heading_error, kl_normal_normal, l1, paw_losses
+from pets_usd.model.losses import floating_loss, goal_end_error, heading_error, kl_normal_normal, l1, paw_losses, tilt_error
 from pets_usd.model.trajectory_vae import TrajectoryVAE
 
 IDENTITY_9D = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
@@ -157,7 +157,7 @@ class MotionModel(nn.Module):
 
         Returns:
             dict with "loss" (scalar) and per-term batch means ("recon_dg", "path", "kl_g", "cdd",
-            "cdd_prior", "goal_end", "recon_a", "kl_a", "heading"; the two floating terms in ``cfg.cdd_unit_m``), plus
+            "cdd_prior", "goal_end", "recon_a", "kl_a", "heading", "tilt"; the two floating terms in ``cfg.cdd_unit_m``), plus
             "g_pred" [B, T+1, 4, 4] and "a_pred" [B, T+1, J, 3].
         """
         cfg = self.cfg
@@ -179,6 +179,9 @@ class MotionModel(nn.Module):
         loss_g = recon_dg + cfg.path_weight * path + cfg.kl_trajectory * kl_g
         if cfg.heading_weight > 0:
             loss_g = loss_g + cfg.heading_weight * heading
+        tilt = tilt_error(g_pred[:, 1:], g[:, 1:]) / cfg.heading_scale_rad
+        if cfg.tilt_weight > 0:
+            loss_g = loss_g + cfg.tilt_weight * tilt
         cdd = cdd_prior = goal_end = torch.zeros(B, device=g.device)
         g_prior = None
         if (cfg.use_cdd and cfg.cdd_prior_weight > 0) or cfg.goal_end_weight > 0:
@@ -227,6 +230,7 @@ class MotionModel(nn.Module):
             "recon_dg": recon_dg.mean(),
             "path": path.mean(),
             "heading": heading.mean(),
+            "tilt": tilt.mean(),
             "kl_g": kl_g.mean(),
             "cdd": cdd.mean(),
             "cdd_prior": cdd_prior.mean(),

@@ -39,7 +39,7 @@ from pets_usd.model.motion_model import MotionModel
 log = logging.getLogger(__name__)
 
 BATCH_KEYS = ("p_bg", "p_limb", "d_fg", "g", "dg", "a", "jump", "labels", "goal", "goal_mask", "goal_label", "goal_heading", "a_prev", "hist", "rest")
-LOSS_KEYS = ("loss", "recon_dg", "path", "heading", "kl_g", "cdd", "cdd_prior", "goal_end", "recon_a", "kl_a", "paw", "skate")
+LOSS_KEYS = ("loss", "recon_dg", "path", "heading", "tilt", "kl_g", "cdd", "cdd_prior", "goal_end", "recon_a", "kl_a", "paw", "skate")
 
 
 @dataclass
@@ -66,6 +66,10 @@ class TrainConfig:
     # the rest; jumps are 166 of the 1909 training windows of the shipped corpus). Measured with 4
     # (session 6): the raw gait degraded in both trainings that used it (ModelConfig.goal_end_weight)
     jump_repeat: int = 1
+    # each window that settles into a rest (ends in sit, lie or groom and starts in something
+    # else) is read this many times per epoch: such transitions are 109 of the 1909 training
+    # windows, and they are what a goal with an arrival behaviour asks for
+    settle_repeat: int = 1
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -77,8 +81,8 @@ class TrainConfig:
         if unknown:
             raise ValueError(f"unknown train config keys: {', '.join(unknown)}")
         cfg = cls(**d)
-        if cfg.steps < 0 or cfg.batch_size < 1 or cfg.lr <= 0 or cfg.jump_repeat < 1:
-            raise ValueError("steps >= 0, batch_size >= 1, lr > 0 and jump_repeat >= 1 are required")
+        if cfg.steps < 0 or cfg.batch_size < 1 or cfg.lr <= 0 or cfg.jump_repeat < 1 or cfg.settle_repeat < 1:
+            raise ValueError("steps >= 0, batch_size >= 1, lr > 0, jump_repeat >= 1 and settle_repeat >= 1 are required")
         return cfg
 
 
@@ -164,16 +168,28 @@ def _epoch_perm(epoch: int, n: int, seed: int) -> list[int]:
     return _PERM_CACHE[key]
 
 
-def epoch_order(jump: torch.Tensor, repeat: int) -> list[int]:
+def epoch_order(jump: torch.Tensor, repeat: int, labels: torch.Tensor | None = None, settle_repeat: int = 1) -> list[int]:
     """Training-set indices one epoch reads: every window once, those with a jump frame
-    (``jump`` [N, T+1] bool) ``repeat`` times.
+    (``jump`` [N, T+1] bool) ``repeat`` times, and those that settle into a rest (``labels``
+    [N, T+1] behaviour ids: the last frame's is sit, lie or groom and the first frame's is not)
+    ``settle_repeat`` times; a window that does both is read the larger number of times.
 
     Example:
         >>> epoch_order(torch.tensor([[False, False], [False, True], [False, False]]), 3)
         [0, 1, 1, 1, 2]
+        >>> epoch_order(torch.zeros(2, 2, dtype=torch.bool), 3, torch.tensor([[1, 4], [4, 4]]), 2)
+        [0, 0, 1]
     """
+    from pets_usd.core.motion import BEHAVIOURS
+
     has_jump = jump.flatten(1).any(dim=1).tolist()
-    return [i for i, j in enumerate(has_jump) for _ in range(repeat if j else 1)]
+    settles = [False] * len(has_jump)
+    if labels is not None:
+        rest = torch.tensor([BEHAVIOURS.index(b) for b in ("sit", "lie", "groom")])
+        end, first = labels[:, -1], labels[:, 0]
+        settles = (torch.isin(end, rest) & (end != first)).tolist()
+    reads = [max(repeat if j else 1, settle_repeat if st else 1) for j, st in zip(has_jump, settles)]
+    return [i for i, r in enumerate(reads) for _ in range(r)]
 
 
 def make_batch(draws: Sequence[Mapping[str, torch.Tensor]], items: Sequence[tuple[int, int]]) -> dict[str, torch.Tensor]:
@@ -359,7 +375,8 @@ def train(
     draws = [stack_clips(train_set, tr_idx, progress and dist_info.main) for _ in range(train_cfg.augment_draws if augmenting else 1)]
     data = draws[0]
     val_data = stack_clips(val_source, va_idx[: train_cfg.max_val_clips], progress and dist_info.main) if va_idx else {}
-    order = epoch_order(data["jump"], train_cfg.jump_repeat) if "jump" in data else list(range(len(tr_idx)))
+    order = (epoch_order(data["jump"], train_cfg.jump_repeat, data.get("labels"), train_cfg.settle_repeat)
+             if "jump" in data else list(range(len(tr_idx))))
     n = len(order)
 
     model = MotionModel(model_cfg)

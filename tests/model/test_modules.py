@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from pets_usd.model.articulation_vae import ArticulationVAE
@@ -190,3 +192,25 @@ def test_goal_end_trains_the_prior_draw_where_the_goal_is_kept():
     out["goal_end"].backward()
     assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in m.trajectory.prior_head.parameters())
     assert MotionModel(tiny_config())(b, *eps, aux=keep_two)["goal_end"] == 0  # off by default
+
+
+def test_tilt_term_sees_a_pitch_the_heading_term_does_not():
+    from pets_usd.model.losses import heading_error, tilt_error
+
+    g = torch.eye(4).repeat(2, 5, 1, 1)
+    sat = g.clone()
+    c, s = math.cos(0.3), math.sin(0.3)
+    sat[:, 2:, 1, 1], sat[:, 2:, 1, 2], sat[:, 2:, 2, 1], sat[:, 2:, 2, 2] = c, s, -s, c  # nose up from frame 2
+    assert torch.allclose(heading_error(sat, g), torch.zeros(2))
+    assert torch.allclose(tilt_error(sat, g), torch.full((2,), 3 / 5 * s))
+    # in the model the term trains the trajectory decoder only when weighted
+    b = stack([synthetic_clip(i) for i in range(2)])
+    torch.manual_seed(0)
+    m = MotionModel(tiny_config(tilt_weight=1.0))
+    m.set_statistics(b["dg"], b["a"])
+    out = m(b)
+    assert out["tilt"] > 0  # an untrained decoder tilts the body
+    off = MotionModel(tiny_config())
+    off.load_state_dict(m.state_dict())
+    out_off = off(b)
+    assert torch.allclose(out["loss"] - out_off["loss"], out["tilt"], atol=1e-5)

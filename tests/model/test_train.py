@@ -189,3 +189,18 @@ def test_jump_windows_are_read_jump_repeat_times_per_epoch():
     # one epoch of global batches over that order reads each jump window four times
     seen = [order[i] for s in range(len(order)) for _, i in global_batch(s, 1, len(order), 0)]
     assert sorted(seen) == sorted(order)
+
+
+def test_windows_that_settle_into_a_rest_are_read_settle_repeat_times():
+    from pets_usd.core.motion import BEHAVIOURS
+
+    walk, sit, lie = (BEHAVIOURS.index(b) for b in ("walk", "sit", "lie"))
+    labels = torch.full((4, 9), walk)
+    labels[1, 5:] = sit  # walks, then sits: settles
+    labels[2] = lie  # lies throughout: already resting, read once
+    labels[3, -1] = lie
+    jump = torch.zeros(4, 9, dtype=torch.bool)
+    jump[3, 2] = True  # a jump that also settles: the larger count
+    order = epoch_order(jump, 2, labels, 3)
+    assert [order.count(i) for i in range(4)] == [1, 3, 1, 3]
+    assert epoch_order(jump, 2, labels, 1) == [0, 1, 2, 3, 3]
