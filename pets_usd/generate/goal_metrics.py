@@ -195,7 +195,9 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tu
         behavior = "jump_up" if up else str(rng.choice(["walk", "sit", "lie"]))
         route = aff.route(here, node)
         length = aff.route_length(route)
-        g = ResolvedGoal(Beat(None, None, behavior), aff.nodes[node].copy(), node, f"goal {k}")
+        # a directed goal, as ``--goal`` gives it (a beat without one is a wandering goal, walked to only)
+        g = ResolvedGoal(Beat(tuple(float(v) for v in aff.nodes[node]), None, behavior), aff.nodes[node].copy(), node,
+                         f"goal {k}")
         planner = GoalPlanner(aff, [g], clip_s, sk.body_scale, seed, advance_seconds=advance_s)
         start = np.eye(4)
         c, sn = np.cos(st[3]), np.sin(st[3])

@@ -221,6 +221,7 @@ class _State:
     rng: np.random.Generator | None = None
     last: np.ndarray | None = None
     label: str | None = None
+    rest: str | None = None  # the arrival behaviour of the last beat held (kept once the direction is played out)
 
 
 class GoalPlanner:
@@ -287,8 +288,8 @@ class GoalPlanner:
         pos = pose[:3, 3]
         for _ in range(len(st.goals) + 2):
             if st.beat >= len(st.goals):
-                if not self.wander:  # the direction is played out: stay at the last spot
-                    st.label = "idle" if st.last is not None else None
+                if not self.wander:  # the direction is played out: stay at the last spot, as the last beat left it
+                    st.label = (st.rest or "idle") if st.last is not None else None
                     return (None if st.last is None else st.last.copy()), st.label
                 st.goals.append(self._wander_goal(st, pos))
             g = st.goals[st.beat]
@@ -300,6 +301,7 @@ class GoalPlanner:
                 if st.hold > 0:
                     st.hold -= 1
                     st.label = beat.behavior or "idle"
+                    st.rest = st.label if st.label in ARRIVAL_BEHAVIOURS else None
                     return st.last.copy(), st.label
                 self._advance(st)
                 continue
@@ -317,6 +319,7 @@ class GoalPlanner:
                     return point, label
                 st.arrived = True
                 post = beat.behavior in ARRIVAL_BEHAVIOURS
+                st.rest = beat.behavior if post else None
                 st.hold = math.ceil(beat.wait / self.advance_seconds) if beat.wait else (1 if post else 0)
             if st.hold > 0:
                 st.hold -= 1

@@ -299,8 +299,12 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             if draws == 1:
                 pick, (world, art, _) = 0, kept(worlds[0], a[0, : keep + 1].double().numpy())
             else:
+                miss = None
+                if goal is not None:  # where each draw's whole clip ends, against the goal it was given
+                    ends = cond["start_frame"] @ from_body_units(g[:, -1].double().numpy(), cond["body_scale"])
+                    miss = np.linalg.norm(ends[:, :3, 3] - np.asarray(goal, dtype=np.float64), axis=1)
                 pick, (world, art) = _fewest_paws_inside(worlds, a[:, : keep + 1].double().numpy(), model_skeleton,
-                                                         template.skeleton, query, kept)
+                                                         template.skeleton, query, kept, miss)
             g, a = g[pick : pick + 1], a[pick : pick + 1]
             prefix = relative_steps(g[:, keep:])[0]  # what this clip planned past the seam
             g, a = g[:, : keep + 1], a[:, : keep + 1]
@@ -344,7 +348,7 @@ def _kept_clip(skeleton, source, query, fps: float, world: np.ndarray, art: np.n
 
 
 def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skeleton, skeleton, query,
-                        kept) -> tuple[int, tuple[np.ndarray, np.ndarray]]:
+                        kept, miss: np.ndarray | None = None) -> tuple[int, tuple[np.ndarray, np.ndarray]]:
     """The candidate clip (root poses [K][F, 4, 4], the model's joint angles arts [K, F, J, 3]) whose kept
     motion (``kept(world, art)`` -> (root, joint angles, inside paws or None), :func:`_kept_clip`: on the
     pet's legs, after the clean-up) has a paw of ``skeleton`` inside furniture
@@ -352,8 +356,9 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
     fewest frames: its index and that motion (root, joint angles).
 
     The candidates are ranked by their raw paws (``model_skeleton`` posed with the model's angles,
-    one batched test); the kept motion is made in that order until one keeps every paw clear (ties:
-    the earlier in the ranking, then the first drawn), so a clip in open space costs one clean-up.
+    one batched test), ties by ``miss`` [K] (how far each draw's whole clip ends from its goal; None:
+    the order drawn); the kept motion is made in that order until one keeps every paw clear (ties:
+    the earlier in the ranking), so a clip in open space costs one clean-up.
     Scoring the raw paws alone left paws in furniture that the clean-up and the pet's own legs put
     there (bedroom, 3 x 6 s: rigged stretch cat 4.6 % of frames, 1.3 % scored on the kept motion).
     """
@@ -362,7 +367,8 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
 
     raw = paws_inside(query, np.stack([paw_positions(w, a, model_skeleton) for w, a in zip(worlds, arts)])).any(2).sum(1)
     best = None
-    for k in np.argsort(raw, kind="stable"):
+    order = np.lexsort((np.zeros(len(raw)) if miss is None else miss, raw))
+    for k in order:
         world, art, inside = kept(worlds[k], arts[k])
         if inside is None:
             inside = paws_inside(query, paw_positions(world, art, skeleton))

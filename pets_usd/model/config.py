@@ -95,6 +95,10 @@ class ModelConfig:
     # (planted while moving 0.76 -> 0.31 / 0.74 -> 0.41, stride within the law 91 % -> 36 %);
     # weight 0.1 kept neither the goals (44 % / 48 %, 1 + 1 landings) nor the gait (planted 0.55 / 0.44)
     goal_end_weight: float = 0.0
+    # which windows the goal_end term counts: "all", or "jumps" (only windows with a jump frame:
+    # the prior draws of walking windows already end near their goals, and pulling them there cost
+    # the gait in session 6)
+    goal_end_scope: str = "all"
     cdd_limb_points: int = 32  # limb points used by L_CDD (strided subset, for CPU speed)
     cdd_bg_points: int = 512  # background points used by L_CDD (strided subset, for CPU speed)
     cdd_frame_stride: int = 4  # frames used by L_CDD: t = 0, s, 2s, ..., T
@@ -188,6 +192,8 @@ class ModelConfig:
             raise ValueError("cdd_unit_m must be positive")
         if self.heading_scale_rad <= 0 or self.heading_weight < 0 or self.tilt_weight < 0:
             raise ValueError("heading_scale_rad must be positive, heading_weight and tilt_weight >= 0")
+        if self.goal_end_scope not in ("all", "jumps"):
+            raise ValueError(f"goal_end_scope must be 'all' or 'jumps', got {self.goal_end_scope!r}")
         if self.cdd_prior_weight < 0 or self.goal_end_weight < 0:
             raise ValueError("cdd_prior_weight and goal_end_weight must be >= 0")
         if self.time_dim % 2:

@@ -147,7 +147,7 @@ class MotionModel(nn.Module):
             batch: "p_bg" [B, N_bg, 3], "p_limb" [B, N_limb, 3], "d_fg" [B, 1], "g" [B, T+1, 4, 4],
                 "a" [B, T+1, J, 3] (and "dg" [B, T, 9]; recomputed from "g" if absent); optional
                 "hist" [B, H, 4, 4], "a_prev" [B, J, 3], "goal" [B, 3], "goal_mask" [B, 1], "goal_heading" [B, 2],
-                "goal_label" [B] (absent: no history, no goal).
+                "goal_label" [B] (absent: no history, no goal), "jump" [B, T+1] (bool; what ``goal_end_scope`` "jumps" counts).
             eps_g, eps_a: reparameterisation noise [B, Z_G], [B, Z_A]; None uses the posterior mean.
             z_prior: standard normal draws [B, Z_G] for the prior floating term
                 (``cfg.cdd_prior_weight``), mapped through the prior; None uses the prior mean.
@@ -197,6 +197,8 @@ class MotionModel(nn.Module):
                 loss_g = loss_g + cfg.cdd_prior_weight * cdd_prior
         if cfg.goal_end_weight > 0 and "goal_mask" in batch:
             kept = batch["goal_mask"][:, 0] * (1.0 if goal_keep is None else goal_keep)
+            if cfg.goal_end_scope == "jumps":
+                kept = kept * batch["jump"].flatten(1).any(dim=1).to(kept.dtype) if "jump" in batch else kept * 0
             goal_end = kept * goal_end_error(g_prior, g, cfg.path_scale_m, cfg.heading_scale_rad)
             loss_g = loss_g + cfg.goal_end_weight * goal_end
         # articulation VAE, conditioned on the ground-truth trajectory (teacher forcing), or on the

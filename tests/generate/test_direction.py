@@ -155,3 +155,20 @@ def test_wandering_is_seeded_and_reachable(room):
     ids = [aff.node_at(p, 1e-6) for p in pa]
     assert all(i is not None and reach[i] for i in ids)
     assert np.ptp(pa[:, [0, 2]], axis=0).max() > WALK_SPEED  # it explores, not stands still
+
+
+def test_a_played_out_direction_keeps_its_last_arrival_behaviour(room):
+    _, stage, query, aff = room
+    start = aff.nodes[aff.nearest_node(np.array([-0.5, 0.0, 0.5]))]
+    pose = np.eye(4)
+    pose[:3, 3] = start
+    frame = StageFrame.from_stage(stage)
+
+    def last_labels(beats):
+        goals = resolve_direction(Direction.from_data(beats), aff, query, stage, frame, pose, "room")
+        return [lab for _, lab in _follow(GoalPlanner(aff, goals, 64 / 30), 12, start)][-3:]
+
+    # "walk there, then lie down": the cat stays lying, it does not stand up to idle
+    assert last_labels([{"goal": [0.5, 0.0, -0.5], "behavior": "lie"}]) == ["lie"] * 3
+    # a later beat without an arrival behaviour ends standing
+    assert last_labels([{"goal": [0.5, 0.0, -0.5], "behavior": "lie"}, {"goal": [-0.5, 0.0, 0.5]}]) == ["idle"] * 3

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 import torch
 
 from pets_usd.model.articulation_vae import ArticulationVAE
@@ -214,3 +216,24 @@ def test_tilt_term_sees_a_pitch_the_heading_term_does_not():
     off.load_state_dict(m.state_dict())
     out_off = off(b)
     assert torch.allclose(out["loss"] - out_off["loss"], out["tilt"], atol=1e-5)
+
+
+def test_goal_end_scope_jumps_counts_only_windows_that_jump():
+    b = stack([synthetic_clip(i) for i in range(4)])
+    b["goal"] = b["g"][:, -1, :3, 3].clone()
+    b["goal_mask"] = torch.ones(4, 1)
+    b["goal_label"] = torch.ones(4, dtype=torch.long)
+    b["goal_heading"] = torch.tensor([[0.0, 1.0]] * 4)
+    b["jump"][1, 3] = True
+    torch.manual_seed(0)
+    every = MotionModel(tiny_config(goal_end_weight=1.0))
+    every.set_statistics(b["dg"], b["a"])
+    jumps = MotionModel(tiny_config(goal_end_weight=1.0, goal_end_scope="jumps"))
+    jumps.load_state_dict(every.state_dict())
+    eps = (torch.randn(4, 8), torch.randn(4, 8), torch.randn(4, 8))
+    keep = torch.full((4, 2), 0.9)
+    with torch.no_grad():
+        per_clip = [float(every({k: v[i : i + 1] for k, v in b.items()}, *(e[i : i + 1] for e in eps), aux=keep[:1])["goal_end"])
+                    for i in range(4)]
+        assert float(jumps(b, *eps, aux=keep)["goal_end"]) == pytest.approx(per_clip[1] / 4, rel=1e-5)
+        assert float(every(b, *eps, aux=keep)["goal_end"]) == pytest.approx(sum(per_clip) / 4, rel=1e-5)
