@@ -12,7 +12,9 @@ did a jump land on the top surface?
   surface's height (within 3 cm counts).
 
 :func:`evaluate_goals` samples goals from a scene's affordances, generates toward each with a model
-and scores them; the lead runs it on the goal-conditioned checkpoint.
+and scores them; the lead runs it on the goal-conditioned checkpoint. Each goal is directed as
+``generate --goal X,Y,Z --behavior B`` directs it (jumps on the route, waypoints kept in sight), in a
+shot long enough to walk the route at 0.75 m/s and, for an arrival behaviour (sit, lie), to settle.
 """
 
 from __future__ import annotations
@@ -166,7 +168,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tu
     """
     from pets_usd.generate.affordances import build_affordances
     from pets_usd.generate.direction import Beat
-    from pets_usd.generate.goals import GoalPlanner, ResolvedGoal
+    from pets_usd.generate.goals import ARRIVAL_BEHAVIOURS, GoalPlanner, ResolvedGoal
     from pets_usd.generate.sampling import sample_motions
     from pets_usd.generate.scene_query import SceneQuery
     from pets_usd.usd.asset import open_stage
@@ -198,12 +200,14 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tu
         # a directed goal, as ``--goal`` gives it (a beat without one is a wandering goal, walked to only)
         g = ResolvedGoal(Beat(tuple(float(v) for v in aff.nodes[node]), None, behavior), aff.nodes[node].copy(), node,
                          f"goal {k}")
-        planner = GoalPlanner(aff, [g], clip_s, sk.body_scale, seed, advance_seconds=advance_s)
+        planner = GoalPlanner(aff, [g], clip_s, sk.body_scale, seed, advance_seconds=advance_s, query=query)
         start = np.eye(4)
         c, sn = np.cos(st[3]), np.sin(st[3])
         start[:3, :3] = [[c, 0, sn], [0, 1, 0], [-sn, 0, c]]
         start[:3, 3] = st[:3]
+        # the walk at 0.75 m/s (x body scale) and two clips more, then two clips to settle into an arrival behaviour
         seconds = max(3 * clip_s, length / (0.75 * sk.body_scale) + 2 * clip_s)
+        seconds += 2 * advance_s if behavior in ARRIVAL_BEHAVIOURS else 0.0
         frames = int(round(seconds * model.cfg.fps)) + 1
         motion = sample_motions(model, mesh, template, start, frames, 1, seed + k, query=query, goals=planner)[0]
         outcomes.append(score_goal(motion, aff.nodes[node], behavior, length, sk, query))
