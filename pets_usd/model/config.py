@@ -84,7 +84,9 @@ class ModelConfig:
     heading_scale_rad: float = 0.2
     # the same for the body's tilt (pitch and roll of the root, pets_usd.model.losses.tilt_error, in
     # heading_scale_rad): the step-wise L1 alone leaves a sit's 0.3 rad nose-up pitch unreconstructed
-    # (shipped checkpoint, session 7: posterior end pitch 0.00 on 10 of 12 training windows that sit)
+    # (shipped checkpoint, session 7: posterior end pitch 0.00 on 10 of 12 training windows that sit).
+    # Off: with 1.0 (session 7, 4000 steps) a sit pitches 0.20 rad, but chained shots stopped turning
+    # to their waypoints (goals reached 29 % / 36 %, shipped 60 % / 46 %)
     tilt_weight: float = 0.0
     # L1 between where a prior draw (the sampling path, z ~ p(z | c)) ends and the goal it was
     # given, position / path_scale_m + heading / heading_scale_rad, in clips whose goal is kept
@@ -97,7 +99,8 @@ class ModelConfig:
     goal_end_weight: float = 0.0
     # which windows the goal_end term counts: "all", or "jumps" (only windows with a jump frame:
     # the prior draws of walking windows already end near their goals, and pulling them there cost
-    # the gait in session 6)
+    # the gait in session 6). Session 7, with tilt_weight 1.0, cut at 2250 steps: 4 of 19 jump_ups
+    # landed within 3 cm (shipped: 0)
     goal_end_scope: str = "all"
     cdd_limb_points: int = 32  # limb points used by L_CDD (strided subset, for CPU speed)
     cdd_bg_points: int = 512  # background points used by L_CDD (strided subset, for CPU speed)

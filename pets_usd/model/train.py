@@ -68,7 +68,8 @@ class TrainConfig:
     jump_repeat: int = 1
     # each window that settles into a rest (ends in sit, lie or groom and starts in something
     # else) is read this many times per epoch: such transitions are 109 of the 1909 training
-    # windows, and they are what a goal with an arrival behaviour asks for
+    # windows, and they are what a goal with an arrival behaviour asks for. Session 7, with
+    # ModelConfig.tilt_weight 1.0 and 3: goals reached 13 % (tilt alone 29 %, shipped 60 %)
     settle_repeat: int = 1
 
     def to_dict(self) -> dict[str, Any]:
