@@ -26,7 +26,7 @@ import numpy as np
 from pets_usd.core.kinematics.legs import STAND_CROUCH
 from pets_usd.core.motion import Motion
 
-__all__ = ["GoalOutcome", "behaviour_at_end", "evaluate_goals", "score_goal", "summarize"]
+__all__ = ["GoalOutcome", "behaviour_at_end", "directed_planner", "evaluate_goals", "score_goal", "summarize"]
 
 REACH_TOL = 0.15  # metres for a 0.45 m cat
 LAND_TOL = 0.03
@@ -153,6 +153,19 @@ def summarize(outcomes: list[GoalOutcome]) -> dict:
     }
 
 
+def directed_planner(affordances, node: int, behavior: str, clip_seconds: float, advance_seconds: float,
+                     body_scale: float, seed: int, query):
+    """The planner ``generate --goal X,Y,Z --behavior B`` makes for one goal on affordance ``node``
+    (jumps on its route, waypoints kept in sight); a beat without a goal would be a wandering goal,
+    routed by walking only."""
+    from pets_usd.generate.direction import Beat
+    from pets_usd.generate.goals import GoalPlanner, ResolvedGoal
+
+    position = affordances.nodes[node]
+    goal = ResolvedGoal(Beat(tuple(float(v) for v in position), None, behavior), position.copy(), node, "goal")
+    return GoalPlanner(affordances, [goal], clip_seconds, body_scale, seed, advance_seconds=advance_seconds, query=query)
+
+
 def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tuple[dict, list[GoalOutcome]]:
     """Sample ``goals`` spots from ``scene``'s affordances, generate toward each from a seeded start, score.
 
@@ -167,8 +180,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tu
         (:func:`summarize` of the outcomes, the outcomes).
     """
     from pets_usd.generate.affordances import build_affordances
-    from pets_usd.generate.direction import Beat
-    from pets_usd.generate.goals import ARRIVAL_BEHAVIOURS, GoalPlanner, ResolvedGoal
+    from pets_usd.generate.goals import ARRIVAL_BEHAVIOURS
     from pets_usd.generate.sampling import sample_motions
     from pets_usd.generate.scene_query import SceneQuery
     from pets_usd.usd.asset import open_stage
@@ -197,10 +209,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tu
         behavior = "jump_up" if up else str(rng.choice(["walk", "sit", "lie"]))
         route = aff.route(here, node)
         length = aff.route_length(route)
-        # a directed goal, as ``--goal`` gives it (a beat without one is a wandering goal, walked to only)
-        g = ResolvedGoal(Beat(tuple(float(v) for v in aff.nodes[node]), None, behavior), aff.nodes[node].copy(), node,
-                         f"goal {k}")
-        planner = GoalPlanner(aff, [g], clip_s, sk.body_scale, seed, advance_seconds=advance_s, query=query)
+        planner = directed_planner(aff, node, behavior, clip_s, advance_s, sk.body_scale, seed, query)
         start = np.eye(4)
         c, sn = np.cos(st[3]), np.sin(st[3])
         start[:3, :3] = [[c, 0, sn], [0, 1, 0], [-sn, 0, c]]

@@ -172,3 +172,19 @@ def test_a_played_out_direction_keeps_its_last_arrival_behaviour(room):
     assert last_labels([{"goal": [0.5, 0.0, -0.5], "behavior": "lie"}]) == ["lie"] * 3
     # a later beat without an arrival behaviour ends standing
     assert last_labels([{"goal": [0.5, 0.0, -0.5], "behavior": "lie"}, {"goal": [-0.5, 0.0, 0.5]}]) == ["idle"] * 3
+
+
+def test_the_goal_evaluation_directs_a_raised_goal_with_a_jump(room):
+    from pets_usd.generate.goal_metrics import directed_planner
+
+    _, _, query, aff = room
+    here = aff.nearest_node(np.array([-0.5, 0.0, 0.5]))
+    reach = np.flatnonzero(aff.reachable_from(here))
+    raised = reach[aff.nodes[reach, 1] > aff.nodes[here, 1] + aff.config.step]
+    assert len(raised), "the test room has a surface to jump onto"
+    node = int(raised[0])
+    planner = directed_planner(aff, node, "jump_up", 64 / 30, 48 / 30, 1.0, 0, query)
+    trail = _follow(planner, 12, aff.nodes[here])
+    labels = [lab for _, lab in trail]
+    assert "jump_up" in labels  # asked for as a jump, as generate --goal asks
+    assert any(p is not None and np.allclose(p, aff.nodes[node]) for p, _ in trail)
