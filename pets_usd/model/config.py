@@ -86,7 +86,8 @@ class ModelConfig:
     # heading_scale_rad): the step-wise L1 alone leaves a sit's 0.3 rad nose-up pitch unreconstructed
     # (shipped checkpoint, session 7: posterior end pitch 0.00 on 10 of 12 training windows that sit).
     # Off: with 1.0 (session 7, 4000 steps) a sit pitches 0.20 rad, but chained shots stopped turning
-    # to their waypoints (goals reached 29 % / 36 %, shipped 60 % / 46 %)
+    # to their waypoints (goals reached 29 % / 36 %, shipped 60 % / 46 %); with 0.2 no sit pitch (0.01 rad)
+    # and 40 % (a retraining without the term: 48 %)
     tilt_weight: float = 0.0
     # L1 between where a prior draw (the sampling path, z ~ p(z | c)) ends and the goal it was
     # given, position / path_scale_m + heading / heading_scale_rad, in clips whose goal is kept
