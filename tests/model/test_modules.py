@@ -175,12 +175,18 @@ def test_goal_heading_enters_the_condition_only_with_a_goal():
     assert legacy.mlp_goal[0].in_features == vae.mlp_goal[0].in_features - 2
 
 
-def test_goal_end_trains_the_prior_draw_where_the_goal_is_kept():
-    b = stack([synthetic_clip(i) for i in range(4)])
+def _goal_batch(n: int) -> dict:
+    """n synthetic clips whose goal (kept) is their own end."""
+    b = stack([synthetic_clip(i) for i in range(n)])
     b["goal"] = b["g"][:, -1, :3, 3].clone()
-    b["goal_mask"] = torch.ones(4, 1)
-    b["goal_label"] = torch.ones(4, dtype=torch.long)
-    b["goal_heading"] = torch.tensor([[0.0, 1.0]] * 4)
+    b["goal_mask"] = torch.ones(n, 1)
+    b["goal_label"] = torch.ones(n, dtype=torch.long)
+    b["goal_heading"] = torch.tensor([[0.0, 1.0]] * n)
+    return b
+
+
+def test_goal_end_trains_the_prior_draw_where_the_goal_is_kept():
+    b = _goal_batch(4)
     torch.manual_seed(0)
     m = MotionModel(tiny_config(goal_end_weight=1.0))
     m.set_statistics(b["dg"], b["a"])
@@ -219,11 +225,7 @@ def test_tilt_term_sees_a_pitch_the_heading_term_does_not():
 
 
 def test_goal_end_scope_jumps_counts_only_windows_that_jump():
-    b = stack([synthetic_clip(i) for i in range(4)])
-    b["goal"] = b["g"][:, -1, :3, 3].clone()
-    b["goal_mask"] = torch.ones(4, 1)
-    b["goal_label"] = torch.ones(4, dtype=torch.long)
-    b["goal_heading"] = torch.tensor([[0.0, 1.0]] * 4)
+    b = _goal_batch(4)
     b["jump"][1, 3] = True
     torch.manual_seed(0)
     every = MotionModel(tiny_config(goal_end_weight=1.0))
