@@ -48,7 +48,12 @@ class SceneConfig:
             (the whole stage when there is no SkelRoot), ignoring stage cameras.
         framing: placement of the automatic camera.
         light_strength: multiplier of the automatic light rig (stages without lights).
-        aovs: also render albedo and shading-normal AOVs (for the denoiser).
+        aovs: also render albedo and shading-normal AOVs, for the denoiser. The pixel
+            filter is then a one-pixel box: Open Image Denoise removes noise that is
+            independent from pixel to pixel, and Mitsuba's default Gaussian (radius 2 px)
+            spreads each sample over its neighbours, which OIDN then keeps as detail
+            (measured on an interior at 8 spp: +1.3 dB over raw with the Gaussian, +10.8 dB
+            with the box).
     """
 
     width: int = 320
@@ -314,7 +319,7 @@ class StageScene:
             "far_clip": float(max(cam.far, cam.near * 10)),
             "to_world": mi.ScalarTransform4f(cam.mitsuba_matrix()),
             "film": {"type": "hdrfilm", "width": int(cfg.width), "height": int(cfg.height), "pixel_format": "rgba",
-                     "rfilter": {"type": "gaussian"}},
+                     "rfilter": {"type": "box" if cfg.aovs else "gaussian"}},
             "sampler": _sampler(int(cfg.spp)),
         }
 
