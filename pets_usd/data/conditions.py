@@ -10,8 +10,10 @@ clip starts.
 
 *Body units* (``ConditionConfig.body_units``): every length the model sees (P_bg, P_limb,
 D_fg, root translations, the goal, the history) is divided by the pet's
-``Skeleton.body_scale`` (body length / the template's 0.45 m), so a 0.3 m and a 0.8 m cat
-see the same template-sized world and the model's output is scaled back to the pet's size.
+:func:`~pets_usd.core.kinematics.retarget.motion_scale` (``Skeleton.body_scale``, body length /
+the template's 0.45 m, times its legs' length over the template's at that body length), so a
+0.3 m and a 0.8 m cat see the same template-sized world and the model's output is scaled back
+to the pet's size and legs.
 :func:`to_body_units` / :func:`from_body_units` are the one place this scaling happens.
 
 The *history* is the root poses of the ``history_frames`` frames before the clip's first
@@ -29,6 +31,7 @@ import numpy as np
 
 from pets_usd.core.geometry.rotations import yaw_matrix, yaw_of
 from pets_usd.core.geometry.se3 import invert_rigid, make_rigid, transform_points
+from pets_usd.core.kinematics.retarget import motion_scale
 from pets_usd.core.species.template import CatTemplate
 from pets_usd.usd.scene import SceneMesh
 
@@ -386,7 +389,7 @@ def build_conditions(scene: SceneMesh, start_pose: np.ndarray, template: CatTemp
     frame = start_frame(start_pose)
     prep = _ScenePrep.of(scene)
     ids, mask = prep.crop(start_pose[:3, 3], config.radius)  # crop_near's triangles
-    s = float(template.skeleton.body_scale) if config.body_units else 1.0
+    s = motion_scale(template.skeleton) if config.body_units else 1.0
     world_bg = prep.background(ids, start_pose[:3, 3], config, s, rng)
     inv = invert_rigid(frame)
     centre_world = transform_points(start_pose, body_centre(template)[None])

@@ -48,9 +48,8 @@ class GenerateConfig:
             (:func:`pets_usd.usd.shot.shot_asset_path`).
         clip_stride: model frames each chained clip adds (:func:`chain_stride`; None: 3/4 of T).
         widest_start: an automatic start is the first of :data:`AUTO_START_SPOTS` valid spots from
-            which the pet can walk over the most ground (:func:`_widest_start`), not the first valid
-            spot drawn. Off by default: it changes where auto-started shots (and the motion metrics
-            measured on them) start.
+            which the pet can walk over the most ground (:func:`_widest_start`); False: the first
+            valid spot drawn, which in a scanned room can be a sliver of floor behind a wall.
     """
 
     samples: int = 3
@@ -62,7 +61,7 @@ class GenerateConfig:
     contact_cleanup: bool = True
     asset_paths: str = "auto"
     clip_stride: int | None = None
-    widest_start: bool = False
+    widest_start: bool = True
 
 
 @dataclass

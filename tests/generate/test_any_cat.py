@@ -10,7 +10,6 @@ Figures per cell (3 samples x 6 s, shipped checkpoint) are printed by ``test_mat
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 from dataclasses import replace
@@ -30,33 +29,25 @@ pytestmark = pytest.mark.slow  # the matrix: 9 cats x 2 rooms x (cleaned + raw) 
 
 ROOMS = ("procedural", "bedroom")
 SAMPLES, SECONDS, SEED = 3, 6.0, 1
+# The raw ratios pool these seeds' 3 x 6 s each (18 motions per cell). At one seed the template
+# cat's own moving fraction ranged 0.34-0.73 over seeds 1-6 in the bedroom (3 of 6 seed pairs
+# 0.7-1.3x apart): a ratio of two 3-motion figures cannot tell cats apart. Per motion the moving
+# fraction spreads about 0.17 around 0.5, so 18 motions give each cell's mean about +-0.04 and
+# a ratio of two cells about +-0.11 (one sd), inside the bar's +-0.3 at 2.5 sd.
+RATIO_SEEDS = (1, 2, 3, 4, 5, 6)
 # issue 19's must-show thresholds
 WITHIN_3CM = 0.95
 INSIDE_FRAMES = 0.02
 RATIO = (0.7, 1.3)
-# Cells that miss the contact lines with the shipped checkpoint (session 5: goal heading, heading loss) and the
-# session-6 generator (of 4 latent draws per clip the one whose *kept* paws -- on the pet's legs, after the clean-up --
-# are inside furniture in the fewest frames; the clean-up moves a paw that went into a furniture side out of it,
-# contact.clear_paws), measured 2026-12-22 with evaluate_scene.measure_motion (stance within 3 cm, share of frames with
-# a paw inside furniture). Every cell now has no paw inside furniture after the clean-up (0.000; before: 0.8 m 0.039,
-# legs -25 % 0.024, stretch 0.046, Lab4D 0.046 in the bedroom). The matrix fixture (36 generations) took 7.4 and
-# 18.5 min on 2 cores beside a training run (nice 19; the cells run about 10x faster on an idle machine: ~2.5 min).
-FAILING_TODAY = {
-    # (0.711, 0.000): raw 0.577. Not clutter: its automatic start (the first valid spot drawn) is behind the bedroom's
-    # left wall, on the 27 cm sliver of scanned floor that runs on past it, full of holes (no surface under the paw:
-    # no sole is within 3 cm of anything). GenerateConfig(widest_start=True) starts it in the room: (0.999, 0.000);
-    # it is off by default because it moves other auto starts too (the procedural room's template cat's).
-    "scaled 0.3 m / bedroom",
-}
-# Cells whose raw moving fraction or stride is outside 0.7-1.3x the template's (same measurement;
-# ratios moving, stride). In the procedural room the template cat barely moves with these seeds
-# (moving fraction 0.057, no locomotion run, so no stride): no cell there has a ratio.
-RATIO_FAILING_TODAY = {
-    "scaled 0.3 m / bedroom",  # 0.93, no locomotion run of >= 1 s (no stride)
-    "scaled 0.8 m / bedroom",  # 1.31, 0.78
-    "legs +25 % / bedroom",  # 1.63, 0.73
-    "legs +-25 % per leg / bedroom",  # 1.93, 0.95
-}
+# Every cell meets every line (measured 2026-12-22, shipped checkpoint; the matrix fixture takes about
+# 2.5 min on 2 idle cores). Cleaned stance within 3 cm 0.953-1.000 and no frame with a paw inside
+# furniture; raw moving 0.75-1.13x and stride 0.83-1.27x the template's. What took the last cells:
+# - the automatic start is the widest of 8 valid spots (GenerateConfig.widest_start): the 0.3 m cat's
+#   first spot was on the 27 cm sliver of scanned floor behind the bedroom's left wall (0.711 -> 1.000);
+# - the motion's lengths follow the legs (retarget.motion_scale): with 25 % shorter legs the stride
+#   per leg height was 1.33-1.6x the template's;
+# - the ratios pool 6 seeds (RATIO_SEEDS above): the four bedroom cells listed before (0.3 m, 0.8 m,
+#   legs +25 %, legs +-25 % per leg) were within 0.7-1.3x once measured on 18 motions.
 
 
 def _legs_scaled(cat: CatTemplate, factors) -> CatTemplate:
@@ -165,23 +156,27 @@ def matrix(cats, tmp_path_factory):
             tpl = read_cat_asset(asset)
             query = SceneQuery(scene, tpl.skeleton.body_length)
             cell = {"error": None}
-            for clean in (True, False):
+            for clean, seeds in ((True, (SEED,)), (False, RATIO_SEEDS)):
                 tag = "clean" if clean else "raw"
+                motions = []
                 try:
-                    res = generate(room, asset, d / f"{abs(hash((cat_name, room_name)))}_{tag}.usda",
-                                   GenerateConfig(samples=SAMPLES, seconds=SECONDS, seed=SEED, contact_cleanup=clean),
-                                   auto_start=True, model=model)
+                    for seed in seeds:
+                        res = generate(room, asset, d / f"{abs(hash((cat_name, room_name)))}_{tag}_{seed}.usda",
+                                       GenerateConfig(samples=SAMPLES, seconds=SECONDS, seed=seed, contact_cleanup=clean),
+                                       auto_start=True, model=model)
+                        motions += res.motions.values()
+                        if seed == seeds[0]:
+                            cell[f"{tag}_layers"] = [res.shot, *res.animations.values()]
                 except PetsError as e:
                     cell["error"] = str(e)
                     break
-                cell[f"{tag}_layers"] = [res.shot, *res.animations.values()]
-                cell[f"{tag}_finite"] = all(np.isfinite(m.so3).all() and np.isfinite(m.root).all() for m in res.motions.values())
-                recs = [measure_motion(n, m.root, m.so3, m.fps, tpl, query, scene, np.random.default_rng(0))
-                        for n, m in res.motions.items()]
+                cell[f"{tag}_finite"] = all(np.isfinite(m.so3).all() and np.isfinite(m.root).all() for m in motions)
+                recs = [measure_motion(f"m{i}", m.root, m.so3, m.fps, tpl, query, scene, np.random.default_rng(0))
+                        for i, m in enumerate(motions)]
                 cell[f"{tag}_within_3cm"] = sum(r.stance_near for r in recs) / max(1, sum(r.stance_pairs for r in recs))
                 cell[f"{tag}_inside"] = sum(r.inside_frames for r in recs) / sum(r.frames for r in recs)
                 cell[f"{tag}_moving"] = float(np.mean([r.loco.moving_fraction for r in recs]))
-                strides = [run.stride_rel for r in recs for run in r.loco.runs]
+                strides = [run.stride_rel for r in recs for run in r.loco.runs if np.isfinite(run.stride_rel)]  # runs with a whole stride
                 cell[f"{tag}_stride"] = float(np.median(strides)) if strides else float("nan")
             cells[(cat_name, room_name)] = cell
     return cells
@@ -224,20 +219,11 @@ def _cells(matrix):
 
 
 def test_paws_on_surfaces_after_the_cleanup(matrix):
-    """Stance paws within 3 cm >= 95 % and a paw inside furniture in <= 2 % of frames, every cell.
-
-    Any cell missing them outside FAILING_TODAY is a regression; a listed cell meeting them fails
-    too, so the list stays what truly fails."""
+    """Stance paws within 3 cm >= 95 % and a paw inside furniture in <= 2 % of frames, every cell."""
     bad = {f"{cat} / {room}": (round(c["clean_within_3cm"], 3), round(c["clean_inside"], 3))
            for (cat, room), c in _cells(matrix)
            if not (c["clean_within_3cm"] >= WITHIN_3CM and c["clean_inside"] <= INSIDE_FRAMES)}
-    measured = {f"{cat} / {room}" for cat, room in matrix}
-    regressions = {k: v for k, v in bad.items() if k not in FAILING_TODAY}
-    assert not regressions, regressions
-    fixed = (FAILING_TODAY & measured) - set(bad)
-    assert not fixed, f"these cells pass now, take them off FAILING_TODAY: {sorted(fixed)}"
-    if bad:
-        pytest.xfail(f"known failing cells (issue 19): {json.dumps(bad)}")
+    assert not bad, bad
 
 
 def _ratios(matrix):
@@ -254,18 +240,12 @@ def _ratios(matrix):
 
 def test_raw_motion_moves_like_the_template_cat(matrix):
     """Moving fraction and stride (per leg height) of the raw motion within 0.7-1.3x of the template's (issue 19),
-    in every room where the template moves; cells outside RATIO_FAILING_TODAY must hold it."""
+    pooled over RATIO_SEEDS, in every room."""
     ratios = _ratios(matrix)
-    if any(room == "bedroom" for _, room in matrix):
-        assert _ref(matrix, "bedroom", "raw_moving") > 0, "the template cat should move in the bedroom (it did: 0.344)"
+    assert {k for k, _, _ in ratios} == {f"{cat} / {room}" for (cat, room), c in _cells(matrix)}, "the template should move in every room"
     bad = {k: (round(m, 2), round(s, 2)) for k, m, s in ratios
            if not (RATIO[0] <= m <= RATIO[1] and RATIO[0] <= s <= RATIO[1])}  # a nan stride (no run) fails too
-    regressions = {k: v for k, v in bad.items() if k not in RATIO_FAILING_TODAY}
-    assert not regressions, regressions
-    fixed = (RATIO_FAILING_TODAY & {k for k, _, _ in ratios}) - set(bad)
-    assert not fixed, f"these cells hold the ratio now, take them off RATIO_FAILING_TODAY: {sorted(fixed)}"
-    if bad:
-        pytest.xfail(f"raw motion unlike the template cat's (issue 19): {json.dumps(bad)}")
+    assert not bad, bad
 
 
 def _quad(x0, x1, z0, z1, y=0.0):

@@ -12,7 +12,7 @@ def add_parser(sub, name, help_text):
     p.add_argument("--pet", required=True, metavar="ASSET", help="pet asset with the quad skeleton (pets-usd template)")
     start = p.add_mutually_exclusive_group(required=True)
     start.add_argument("--start", metavar="X,Y,Z[,YAW]", help="start position in stage units, heading in degrees about the up axis")
-    start.add_argument("--auto-start", action="store_true", help="pick a supported start spot (seeded)")
+    start.add_argument("--auto-start", action="store_true", help="pick a supported start spot (seeded): of 8, the one from which the pet can walk over the most ground")
     p.add_argument("--samples", type=int, default=3, help="number of motions (variants), default 3")
     p.add_argument("--seconds", type=float, default=6.0, help="length of each motion in seconds, default 6")
     p.add_argument("--seed", type=int, default=0, help="random seed (same seed -> same bytes), default 0")

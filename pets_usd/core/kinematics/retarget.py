@@ -14,9 +14,10 @@ a planted pet paw, on the same surface; the spine, head and tail keep the genera
 and the root is the pet's.
 
 The source is the template at the pet's body scale with its legs scaled by the pet's mean leg
-scale: the angles are kept as they are for the leg length the four legs share, so the template
-itself, a scaled template and a cat whose legs are all 25 % longer or shorter generate exactly
-as without a retarget (:func:`needs_retarget`). Retargeting those onto the template's legs
+scale (:func:`leg_scale`): the angles are kept as they are for the leg length the four legs
+share, so the template itself, a scaled template and a cat whose legs are all 25 % longer or
+shorter need no retarget (:func:`needs_retarget`); the motion's lengths follow that leg length
+(:func:`motion_scale`, the generator's body units). Retargeting those onto the template's legs
 too was measured (shipped checkpoint, bedroom, 3 x 6 s): stance paws within 3 cm 0.968 -> 0.996
 with 25 % longer legs, but with 25 % shorter ones the template's reach put a fore paw 1.5 cm
 into the side of the furniture (frames with a paw inside 0.000 -> 0.024).
@@ -50,7 +51,7 @@ from pets_usd.core.geometry.rotations import yaw_matrix, yaw_of
 from pets_usd.core.kinematics.legs import chain_lengths, end_sole_offsets, leg_chains, solve_legs, standing_pose
 from pets_usd.core.kinematics.skinning import forward_kinematics
 
-__all__ = ["RETARGET_TOLERANCE", "legs_scaled", "needs_retarget", "retarget_legs", "source_skeleton", "stand_height_offset"]
+__all__ = ["RETARGET_TOLERANCE", "leg_scale", "legs_scaled", "motion_scale", "needs_retarget", "retarget_legs", "source_skeleton", "stand_height_offset"]
 
 #: Legs whose bone lengths are within this share of the source's keep the generated angles as they are.
 RETARGET_TOLERANCE = 0.02
@@ -72,15 +73,44 @@ def legs_scaled(skeleton, factors):
     return replace(skeleton, rest_positions=new)
 
 
-def source_skeleton(skeleton):
-    """The skeleton the pet's joint angles are kept for: the template cat scaled to ``skeleton``'s body
-    length, its legs scaled by the mean of the pet's leg lengths over the scaled template's."""
+def _template_at_body_length(skeleton):
     from pets_usd.core.species.quad import quad_skeleton
 
     template = quad_skeleton()
-    template = template.scaled(skeleton.body_length / template.body_length)
+    return template.scaled(skeleton.body_length / template.body_length)
+
+
+def leg_scale(skeleton) -> float:
+    """The mean of ``skeleton``'s leg lengths over the template cat's scaled to its body length,
+    rounded to 1e-4 (the template and every uniformly scaled copy of it: exactly 1.0).
+
+    Example:
+        >>> from pets_usd.core.species.quad import quad_skeleton
+        >>> leg_scale(quad_skeleton().scaled(1.7)), leg_scale(legs_scaled(quad_skeleton(), 1.25))
+        (1.0, 1.25)
+    """
+    template = _template_at_body_length(skeleton)
     ratio = chain_lengths(skeleton, leg_chains(skeleton)).sum(1) / chain_lengths(template, leg_chains(template)).sum(1)
-    return legs_scaled(template, float(ratio.mean()))
+    return round(float(ratio.mean()), 4)
+
+
+def motion_scale(skeleton) -> float:
+    """The length unit the motion model works in for this pet (its *body units*): ``body_scale`` x
+    :func:`leg_scale`.
+
+    Strides and the body's height over its paws follow the legs (dynamic similarity: the
+    quadruped's characteristic length is its leg length), so a cat whose four legs are 25 %
+    longer travels 25 % further on the same joint angles instead of sliding its planted paws
+    (its paws sweep 25 % further under the same angles). The template and its scaled copies:
+    ``body_scale`` itself.
+    """
+    return float(skeleton.body_scale) * leg_scale(skeleton)
+
+
+def source_skeleton(skeleton):
+    """The skeleton the pet's joint angles are kept for: the template cat scaled to ``skeleton``'s body
+    length, its legs scaled by :func:`leg_scale`."""
+    return legs_scaled(_template_at_body_length(skeleton), leg_scale(skeleton))
 
 
 def needs_retarget(skeleton, source=None, tolerance: float = RETARGET_TOLERANCE) -> bool:
