@@ -5,7 +5,9 @@ A standard motion clean-up step, applied by the generator after the model (switc
 output). :func:`ground_root_heights` moves the root vertically, per frame, so that the
 planted (slow) paws' soles meet the support surface under them; frames with no planted paw
 (flight) take the offset interpolated from their neighbours, so jump arcs keep their shape
-relative to take-off and landing; no paw is left below the surface beneath it.
+relative to take-off and landing; no paw is left below the surface beneath it; a correction that
+jumps for a frame or two (:func:`drop_pops`: a paw alone under a low table top) is dropped, and a
+drop is never faster than a fall (:func:`no_faster_than_falling`: walking off a seat's edge).
 :func:`plant_paws` then re-solves the legs so planted paws rest flat on that surface, and
 :func:`clear_paws` moves a paw that went sideways into furniture (a chair leg, the side of a bed)
 horizontally out of it, which no vertical move can undo.
@@ -83,7 +85,7 @@ def _smooth(x: np.ndarray, sigma: float) -> np.ndarray:
 
 
 def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton: Skeleton, query: SceneQuery,
-                        sigma: float = 1.5, search: float = 0.3) -> np.ndarray:
+                        sigma: float = 1.5, search: float = 0.3, keep_first: bool = False) -> np.ndarray:
     """Root poses [T, 4, 4] with heights corrected so planted paws rest on the surface below them.
 
     Args:
@@ -95,6 +97,8 @@ def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton:
         sigma: temporal smoothing of the correction, in frames.
         search: how far above a paw (metres) a support surface is still looked for (never above
             the leg's shoulder or hip).
+        keep_first: frame 0 is already grounded (a chained clip's seam: the frame before it kept):
+            its height stays, and the pop and fall limits start from it.
     """
     legs = leg_chains(skeleton)
     joints = joint_world_positions(skeleton, so3, root)  # [T, J, 3]
@@ -117,8 +121,63 @@ def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton:
     # ... but never lifted so high that a planted leg cannot reach its surface (plant_paws lifts a
     # paw out of the surface by folding its leg; no leg stretches further than it is long)
     offset = np.minimum(offset, _reach_cap(joints, legs, skeleton, support, planted))
+    if keep_first:
+        offset[0] = 0.0
+    offset = drop_pops(offset, POP_HEIGHT * skeleton.body_scale, max(1, round(POP_SECONDS * fps)))
     out = root.copy()
-    out[:, 1, 3] += offset
+    out[:, 1, 3] = no_faster_than_falling(root[:, 1, 3] + offset, fps)
+    return out
+
+
+#: A root-height correction that departs from its running median by more than this (metres, for the
+#: template cat; x body scale) for at most :data:`POP_SECONDS` is a pop, not motion: the root bobs
+#: about 1 cm in a walk, and a paw alone under a low table top (0.2-0.25 m, beside the body) lifted the
+#: whole cat that high for one or two frames.
+POP_HEIGHT = 0.03
+#: The longest pop (seconds): three frames at 30 fps; a jump's flight lasts 0.2 s or more.
+POP_SECONDS = 0.1
+
+
+def drop_pops(x: np.ndarray, height: float, frames: int) -> np.ndarray:
+    """``x`` [T] with runs of at most ``frames`` samples that depart from the running median of
+    ``2 * frames + 1`` samples by more than ``height`` replaced by that median; the rest unchanged.
+
+    Example:
+        >>> drop_pops(np.array([0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.01]), 0.03, 2).tolist()
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01]
+        >>> drop_pops(np.array([0.0, 0.0, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]), 0.03, 2).tolist()  # a step stays
+        [0.0, 0.0, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]
+    """
+    from scipy.ndimage import median_filter
+
+    if len(x) < 2 * frames + 1:
+        return x
+    median = median_filter(x, size=2 * frames + 1, mode="nearest")
+    return np.where(np.abs(x - median) > height, median, x)
+
+
+GRAVITY = 9.81  # m/s^2
+
+
+def no_faster_than_falling(y: np.ndarray, fps: float) -> np.ndarray:
+    """Heights ``y`` [T] (metres) that never speed up downwards faster than gravity: the ground pushes a
+    body up, never pulls it down, so a drop the clean-up asks for (the surface under the paws falling
+    away at a seat's edge) becomes a fall; slower motion is unchanged.
+
+    Example:
+        >>> y = no_faster_than_falling(np.array([0.3, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 30.0)
+        >>> [round(float(v), 3) for v in y]
+        [0.3, 0.3, 0.289, 0.267, 0.235, 0.191, 0.136, 0.071, 0.0]
+    """
+    out = np.array(y, dtype=np.float64)
+    dt = 1.0 / fps
+    speed = 0.0  # downwards, m/s
+    for t in range(1, len(out)):
+        lowest = out[t - 1] - (speed + GRAVITY * dt) * dt
+        if out[t] < lowest:
+            out[t], speed = lowest, speed + GRAVITY * dt
+        else:
+            speed = max(0.0, (out[t - 1] - out[t]) / dt)
     return out
 
 

@@ -338,7 +338,7 @@ def _kept_clip(skeleton, source, query, fps: float, world: np.ndarray, art: np.n
         art = retarget_legs(skeleton, world, art, source)
     inside = None
     if query is not None:
-        world = ground_root_heights(world, art, fps, skeleton, query)
+        world = ground_root_heights(world, art, fps, skeleton, query, keep_first=True)
         art = plant_paws(world, art, fps, skeleton, query)
         art, inside = clear_paws(world, art, fps, skeleton, query)
     return world, art, inside
