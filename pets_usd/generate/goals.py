@@ -47,12 +47,19 @@ class ResolvedGoal:
         position: [3] the spot (on its surface), or None for a beat that stays where the pet is.
         node: the affordance node of the spot (None with ``position``).
         label: the goal as the user wrote it, for messages.
+        jumps: routed with jumps (a goal the user gave, or a wandering goal off a raised surface);
+            False: walked to.
     """
 
     beat: Beat
     position: np.ndarray | None
     node: int | None
     label: str
+    jumps: bool | None = None
+
+    @property
+    def routed_with_jumps(self) -> bool:
+        return self.beat.has_target if self.jumps is None else self.jumps
 
 
 def _stage_point(p_canonical: np.ndarray, frame) -> str:
@@ -335,8 +342,9 @@ class GoalPlanner:
         st.spent, st.budget, st.hold, st.arrived = 0, None, None, False
 
     def _route(self, pos: np.ndarray, g: ResolvedGoal) -> list[int] | None:
-        # wandering walks: the model does not land jumps yet (no jump_up reached its top in session 5)
-        return self.affordances.route(self.affordances.nearest_node(pos), g.node, walk_only=not g.beat.has_target)
+        # wandering walks (the model does not land jumps yet: no jump_up reached its top in session 5),
+        # except down off a raised surface
+        return self.affordances.route(self.affordances.nearest_node(pos), g.node, walk_only=not g.routed_with_jumps)
 
     def _waypoint(self, pos: np.ndarray, g: ResolvedGoal) -> tuple[np.ndarray, str]:
         """The point one clip along the route to ``g`` (a jump's landing ends it), and the clip's label."""
@@ -401,17 +409,20 @@ class GoalPlanner:
 
     def _wander_goal(self, st: _State, pos: np.ndarray) -> ResolvedGoal:
         """A seeded random spot 1-4 m (x body scale) away that the pet reaches by walking, with a random
-        arrival behaviour."""
+        arrival behaviour; on a raised surface (a seat, a bed: more ground than it holds lies lower than
+        a step below it, by a route with jumps), a spot on that lower ground, reached by jumping down."""
         aff = self.affordances
         here = aff.nearest_node(pos)
-        reach = aff.reachable_from(here, walk_only=True)
-        ids = np.flatnonzero(reach)
+        walk = aff.reachable_from(here, walk_only=True)
+        lower = aff.reachable_from(here) & (aff.nodes[:, 1] < aff.nodes[here, 1] - aff.config.step)
+        down = bool(lower.sum() > walk.sum())
+        ids = np.flatnonzero(lower if down else walk)
         d = np.linalg.norm(aff.nodes[ids] - pos, axis=1)
         ring = ids[(d >= 1.0 * self.scale) & (d <= 4.0 * self.scale)]
         pick = int(st.rng.choice(ring if len(ring) else ids))
         behavior = str(st.rng.choice(np.array(["idle", "sit", "lie", "groom", "walk", "trot"])))
         beat = Beat(goal=None, behavior=behavior)
-        return ResolvedGoal(beat, aff.nodes[pick].copy(), pick, f"wander {pick}")
+        return ResolvedGoal(beat, aff.nodes[pick].copy(), pick, f"wander {pick}", jumps=down)
 
 
 # ---------------------------------------------------------------------- one call for generate()

@@ -257,3 +257,35 @@ def test_wandering_waypoints_keep_clear_of_furniture(tmp_path):
         if with_query:
             assert checker._clear(pos, point)
     assert beyond == dict(blocked=1, clear=1), "the route's one-clip point should be behind the sofa's corner"
+
+
+def test_wandering_from_a_raised_surface_jumps_down_and_from_the_floor_walks(workdir, tmp_path):
+    """A pet started on the sofa top (more floor lies below than the sofa holds) wanders off it: its first
+    goal lies on the floor, routed with a jump down; on the floor its goals stay walk-only. With the
+    shipped model the shot ends on the floor (before: wandering walked only, and a pet started on a seat
+    stood on it for the whole shot, room 3's 0.2 % moving)."""
+    from pets_usd.generate.affordances import JUMP
+    from pets_usd.generate.goals import GoalPlanner
+
+    room = furnished_stage(tmp_path / "room.usda")
+    _, query, aff = _affordances(room)
+    on_sofa = aff.nodes[aff.nearest_node(np.array(SOFA[0]) + [0.0, SOFA[1][1] / 2, 0.0])]
+    assert abs(on_sofa[1] - 0.45) < HEIGHT_TOL
+    on_floor = aff.nodes[aff.nearest_node(np.array([0.0, 0.0, -1.0]))]
+    for spot, raised in ((on_sofa, True), (on_floor, False)):
+        planner = GoalPlanner(aff, [], clip_seconds=64 / 30, query=query)
+        pose = np.eye(4)
+        pose[:3, 3] = spot
+        planner(0, 0, pose)
+        goal = planner._states[0].goals[0]
+        route = aff.route(aff.nearest_node(spot), goal.node, walk_only=not goal.routed_with_jumps)
+        jumps = [int(k) for k in aff.route_edge_kinds(route)].count(JUMP)
+        if raised:
+            assert goal.position[1] < 0.05 and jumps >= 1
+        else:
+            assert abs(goal.position[1]) < 0.05 and jumps == 0
+    cfg = GenerateConfig(samples=1, seconds=8.0, seed=0, use_cache=False)
+    res = generate(room, workdir / "cat.usda", tmp_path / "shot.usda", cfg, start=",".join(f"{v:g}" for v in on_sofa))
+    root = next(iter(res.motions.values())).root
+    standing = root[0, 1, 3] - 0.45  # the standing root height above its surface
+    assert abs(root[-1, 1, 3] - standing) < 0.05, (root[0, 1, 3], root[-1, 1, 3])
