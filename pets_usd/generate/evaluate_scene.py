@@ -52,8 +52,8 @@ STANCE_SURFACE_M = 0.03  # issue 13: stance paws within 3 cm of a surface
 FLOATING_FRAME_STRIDE = 5  # the paper's floating error on every 5th frame (CPU memory and time)
 FLOATING_SCENE_POINTS = 4096  # background points for it (the model sees 2048)
 
-__all__ = ["ClipRecord", "SCENE_SUMMARY", "evaluate_scene", "measure_motion", "reference_records", "summarise_records",
-           "write_json"]
+__all__ = ["ClipRecord", "SCENE_SUMMARY", "evaluate_scene", "measure_motion", "reference_records", "root_pops",
+           "summarise_records", "write_json"]
 
 
 @dataclass
@@ -69,6 +69,7 @@ class ClipRecord:
         penetration_cm, paw_floating_cm: lowest paw below / above the surface (mean, cm).
         seam_changes, inside_changes: root velocity changes at seams and inside clips (m/s per frame).
         windows: [W, 2] path length and net displacement of one-clip windows (m).
+        pop_frames: frames whose root height pops (:func:`root_pops`).
     """
 
     name: str
@@ -83,10 +84,11 @@ class ClipRecord:
     seam_changes: np.ndarray = field(default_factory=lambda: np.zeros(0))
     inside_changes: np.ndarray = field(default_factory=lambda: np.zeros(0))
     windows: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    pop_frames: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         d = {k: getattr(self, k) for k in ("name", "stance_pairs", "stance_near", "frames", "inside_frames", "floating_cm",
-                                           "penetration_cm", "paw_floating_cm")}
+                                           "penetration_cm", "paw_floating_cm", "pop_frames")}
         d["locomotion"] = self.loco.to_dict()
         d["seam_changes"] = self.seam_changes.tolist()
         d["windows"] = self.windows.tolist()
@@ -220,7 +222,24 @@ def measure_motion(name: str, root: np.ndarray, so3: np.ndarray, fps: float, tem
     seams, inner = (loco.seam_jumps(root, fps, seam_period) if seam_period
                     else (np.zeros(0), loco.seam_jumps(root, fps, f + 1)[1]))
     return ClipRecord(name, report, int(stance.sum()), int(near.sum()), f, int(inside.sum()), 100 * floating, 100 * pen,
-                      100 * flo, seams, inner, loco.window_paths(root, window_frames))
+                      100 * flo, seams, inner, loco.window_paths(root, window_frames),
+                      int(root_pops(root[:, 1, 3], fps, sk.body_scale).sum()))
+
+
+def root_pops(height: np.ndarray, fps: float, body_scale: float = 1.0) -> np.ndarray:
+    """bool [F]: frames whose root ``height`` [F] departs for at most
+    :data:`~pets_usd.generate.contact.POP_SECONDS` from its running median by more than
+    :data:`~pets_usd.generate.contact.POP_HEIGHT` (x ``body_scale``): what
+    :func:`~pets_usd.generate.contact.drop_pops` would drop; no gait or jump does that.
+
+    Example:
+        >>> root_pops(np.array([0.2, 0.2, 0.2, 0.45, 0.2, 0.2, 0.2, 0.2]), 30.0).tolist()
+        [False, False, False, True, False, False, False, False]
+    """
+    from pets_usd.generate.contact import POP_HEIGHT, POP_SECONDS, drop_pops
+
+    h = np.asarray(height, dtype=np.float64)
+    return drop_pops(h, POP_HEIGHT * body_scale, max(1, round(POP_SECONDS * fps))) != h
 
 
 def _pooled(records: Sequence[ClipRecord], num: Callable[[ClipRecord], float], den: Callable[[ClipRecord], float]) -> float:
@@ -261,6 +280,8 @@ SCENE_SUMMARY: dict[str, tuple[str, Callable[[Sequence[ClipRecord]], float]]] = 
                     lambda rs: _mean(r.floating_cm for r in rs)),
     "penetration_cm": ("lowest paw below the surface under it (cm, mean)", lambda rs: _mean(r.penetration_cm for r in rs)),
     "paw_floating_cm": ("lowest paw above the surface under it (cm, mean)", lambda rs: _mean(r.paw_floating_cm for r in rs)),
+    "root_pop_frames": ("share of frames whose root height pops for at most 0.1 s (root_pops)",
+                        lambda rs: _pooled(rs, lambda r: r.pop_frames, lambda r: r.frames)),
     "seam_within_p95": ("share of seams whose root velocity change is within the 95th percentile inside clips", _seam_share),
     "seam_to_p95": ("median seam velocity change / 95th percentile inside clips", _seam_ratio),
 }

@@ -219,3 +219,18 @@ def test_eval_scene_command_end_to_end(room_and_corpus):
     assert main(["eval-scene", str(room), "--samples", "0", "--json", str(d / "x.json")]) == 2
     assert main(["eval-scene", str(room), "--starts", "0", "--json", str(d / "x.json")]) == 2
     assert not (d / "x.json").exists()
+
+
+def test_root_pops_are_counted_and_a_jump_arc_is_not():
+    """A standing cat whose root goes up 0.2 m for two frames (the clean-up's pop under a low table top,
+    room 27): two pop frames; the same cat on a 0.4 s jump arc of 0.2 m (a parabola, 12 frames): none."""
+    root, so3 = standing(40)
+    popped = root.copy()
+    popped[20:22, 1, 3] += 0.2
+    arc = root.copy()
+    t = np.arange(13) / 12.0
+    arc[14:27, 1, 3] += 0.8 * t * (1 - t)  # 0.2 m at the top
+    counts = [measure(floor_scene(), r, so3).pop_frames for r in (root, popped, arc)]
+    assert counts == [0, 2, 0]
+    s = summarise_records([measure(floor_scene(), popped, so3)], n_boot=20)
+    assert s["root_pop_frames"]["value"] == pytest.approx(2 / 40)
