@@ -26,6 +26,7 @@ from pets_usd.core.kinematics.legs import (
     solve_legs,
 )
 from pets_usd.core.kinematics.skinning import forward_kinematics, joint_world_positions
+from pets_usd.core.physics import GRAVITY
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.core.species.quad import Skeleton
 
@@ -123,7 +124,7 @@ def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton:
     offset = np.minimum(offset, _reach_cap(joints, legs, skeleton, support, planted))
     if keep_first:
         offset[0] = 0.0
-    offset = drop_pops(offset, POP_HEIGHT * skeleton.body_scale, max(1, round(POP_SECONDS * fps)))
+    offset = drop_pops(offset, fps, skeleton.body_scale)
     out = root.copy()
     out[:, 1, 3] = no_faster_than_falling(root[:, 1, 3] + offset, fps)
     return out
@@ -138,25 +139,24 @@ POP_HEIGHT = 0.03
 POP_SECONDS = 0.1
 
 
-def drop_pops(x: np.ndarray, height: float, frames: int) -> np.ndarray:
-    """``x`` [T] with runs of at most ``frames`` samples that depart from the running median of
-    ``2 * frames + 1`` samples by more than ``height`` replaced by that median; the rest unchanged.
+def drop_pops(x: np.ndarray, fps: float, body_scale: float = 1.0) -> np.ndarray:
+    """Heights ``x`` [T] (metres, at ``fps``) with each pop replaced by the running median: a run of at
+    most :data:`POP_SECONDS` that departs from the median over twice that and a frame by more than
+    :data:`POP_HEIGHT` x ``body_scale``; the rest unchanged.
 
     Example:
-        >>> drop_pops(np.array([0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.01]), 0.03, 2).tolist()
+        >>> drop_pops(np.array([0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.01]), 30.0).tolist()
         [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01]
-        >>> drop_pops(np.array([0.0, 0.0, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]), 0.03, 2).tolist()  # a step stays
+        >>> drop_pops(np.array([0.0, 0.0, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]), 30.0).tolist()  # a step stays
         [0.0, 0.0, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]
     """
     from scipy.ndimage import median_filter
 
+    frames, height = max(1, round(POP_SECONDS * fps)), POP_HEIGHT * body_scale
     if len(x) < 2 * frames + 1:
         return x
     median = median_filter(x, size=2 * frames + 1, mode="nearest")
     return np.where(np.abs(x - median) > height, median, x)
-
-
-GRAVITY = 9.81  # m/s^2
 
 
 def no_faster_than_falling(y: np.ndarray, fps: float) -> np.ndarray:

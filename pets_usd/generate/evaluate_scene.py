@@ -236,10 +236,10 @@ def root_pops(height: np.ndarray, fps: float, body_scale: float = 1.0) -> np.nda
         >>> root_pops(np.array([0.2, 0.2, 0.2, 0.45, 0.2, 0.2, 0.2, 0.2]), 30.0).tolist()
         [False, False, False, True, False, False, False, False]
     """
-    from pets_usd.generate.contact import POP_HEIGHT, POP_SECONDS, drop_pops
+    from pets_usd.generate.contact import drop_pops
 
     h = np.asarray(height, dtype=np.float64)
-    return drop_pops(h, POP_HEIGHT * body_scale, max(1, round(POP_SECONDS * fps))) != h
+    return drop_pops(h, fps, body_scale) != h
 
 
 def _pooled(records: Sequence[ClipRecord], num: Callable[[ClipRecord], float], den: Callable[[ClipRecord], float]) -> float:

@@ -47,19 +47,15 @@ class ResolvedGoal:
         position: [3] the spot (on its surface), or None for a beat that stays where the pet is.
         node: the affordance node of the spot (None with ``position``).
         label: the goal as the user wrote it, for messages.
-        jumps: routed with jumps (a goal the user gave, or a wandering goal off a raised surface);
-            False: walked to.
+        jumps: routed with jumps (a goal the user gave, a wandering goal off a raised surface);
+            False: walked to (wandering).
     """
 
     beat: Beat
     position: np.ndarray | None
     node: int | None
     label: str
-    jumps: bool | None = None
-
-    @property
-    def routed_with_jumps(self) -> bool:
-        return self.beat.has_target if self.jumps is None else self.jumps
+    jumps: bool = True
 
 
 def _stage_point(p_canonical: np.ndarray, frame) -> str:
@@ -344,7 +340,7 @@ class GoalPlanner:
     def _route(self, pos: np.ndarray, g: ResolvedGoal) -> list[int] | None:
         # wandering walks (the model does not land jumps yet: no jump_up reached its top in session 5),
         # except down off a raised surface
-        return self.affordances.route(self.affordances.nearest_node(pos), g.node, walk_only=not g.routed_with_jumps)
+        return self.affordances.route(self.affordances.nearest_node(pos), g.node, walk_only=not g.jumps)
 
     def _waypoint(self, pos: np.ndarray, g: ResolvedGoal) -> tuple[np.ndarray, str]:
         """The point one clip along the route to ``g`` (a jump's landing ends it), and the clip's label."""

@@ -34,9 +34,9 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from pets_usd.core.physics import GRAVITY as G
 from pets_usd.model.metrics import CONTACT_HEIGHT_M
 
-G = 9.81
 MOVING_FROUDE = 0.02  # faster than a slow walk (Alexander & Jayes: walking starts near Fr 0.02-0.05)
 MIN_RUN_S = 1.0  # locomotion runs last at least this long
 SPEED_SMOOTH_S = 0.2  # body speed is smoothed over this window (well under a stride period of 0.3-0.7 s)

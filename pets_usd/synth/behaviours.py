@@ -25,8 +25,8 @@ import numpy as np
 from pets_usd.core.geometry.rotations import axis_angle_to_matrix, yaw_matrix
 from pets_usd.synth.gait import TURN, WALK, Gait, ground_to_world, smootherstep, step_feet  # WALK: doctest
 from pets_usd.core.kinematics.legs import STAND_CROUCH, leg_chains, solve_legs
+from pets_usd.core.physics import GRAVITY as G
 
-G = 9.81
 WALK_TWIST = 1.3  # radians a cat turns into a path while setting off (more: it turns in place first)
 SIT_TAIL_LIFT = 0.2  # radians the tail is raised above the body line when sitting
 

@@ -9,7 +9,8 @@ import pytest
 from pets_usd.core.kinematics.legs import leg_chains
 from pets_usd.core.kinematics.skinning import joint_world_positions
 from pets_usd.core.species.template import default_cat
-from pets_usd.generate.contact import GRAVITY, POP_HEIGHT, ground_root_heights
+from pets_usd.core.physics import GRAVITY
+from pets_usd.generate.contact import POP_HEIGHT, ground_root_heights
 from pets_usd.generate.sampling import standing_start
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.usd.scene import SceneMesh

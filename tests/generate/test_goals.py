@@ -278,7 +278,7 @@ def test_wandering_from_a_raised_surface_jumps_down_and_from_the_floor_walks(wor
         pose[:3, 3] = spot
         planner(0, 0, pose)
         goal = planner._states[0].goals[0]
-        route = aff.route(aff.nearest_node(spot), goal.node, walk_only=not goal.routed_with_jumps)
+        route = aff.route(aff.nearest_node(spot), goal.node, walk_only=not goal.jumps)
         jumps = [int(k) for k in aff.route_edge_kinds(route)].count(JUMP)
         if raised:
             assert goal.position[1] < 0.05 and jumps >= 1
