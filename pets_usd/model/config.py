@@ -30,6 +30,7 @@ LEGACY_VALUES: dict[str, Any] = {
     "heading_weight": 0.0,
     "goal_end_weight": 0.0,
     "tilt_weight": 0.0,
+    "prior_temperature": 1.0,
 }
 
 
@@ -89,6 +90,11 @@ class ModelConfig:
     # to their waypoints (goals reached 29 % / 36 %, shipped 60 % / 46 %); with 0.2 no sit pitch (0.01 rad)
     # and 40 % (a retraining without the term: 48 %)
     tilt_weight: float = 0.0
+    # sampling only (generation and evaluation; training's prior draws stay at 1): the learnt
+    # prior's standard deviation is multiplied by this. At 1 the samples are far narrower than the
+    # data: on held-out windows the ground truth lies 16 cm from the samples on average, the
+    # samples 4.6 cm from each other (a calibrated model has the two equal; see docs/temperature.md)
+    prior_temperature: float = 1.0
     # L1 between where a prior draw (the sampling path, z ~ p(z | c)) ends and the goal it was
     # given, position / path_scale_m + heading / heading_scale_rad, in clips whose goal is kept
     # (the posterior reconstruction alone never trains the draws generation uses to arrive). Off
@@ -196,6 +202,8 @@ class ModelConfig:
             raise ValueError("cdd_unit_m must be positive")
         if self.heading_scale_rad <= 0 or self.heading_weight < 0 or self.tilt_weight < 0:
             raise ValueError("heading_scale_rad must be positive, heading_weight and tilt_weight >= 0")
+        if not 0.0 < self.prior_temperature <= 4.0:
+            raise ValueError(f"prior_temperature must be in (0, 4], got {self.prior_temperature}")
         if self.goal_end_scope not in ("all", "jumps"):
             raise ValueError(f"goal_end_scope must be 'all' or 'jumps', got {self.goal_end_scope!r}")
         if self.cdd_prior_weight < 0 or self.goal_end_weight < 0:

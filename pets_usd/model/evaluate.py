@@ -33,6 +33,8 @@ METRICS: dict[str, tuple[str, str, bool | None]] = {
     "apd_joints_cm": ("APD of world joint positions among samples", "cm", None),
     "min_ade_path_cm": ("Best-of-N minADE, root path", "cm", True),
     "min_ade_joints_cm": ("Best-of-N minADE, world joints", "cm", True),
+    "mean_ade_path_cm": ("Mean ADE of all samples to the ground truth, root path (a calibrated generator's equals its APD)",
+                         "cm", None),
     # locomotion (pets_usd.model.locomotion), pooled over all samples of all clips
     "moving_fraction": ("Share of frames faster than a slow walk (Froude >= 0.02)", "", None),
     "path_m_per_10s": ("Horizontal root path per 10 s (median)", "m", None),
@@ -177,6 +179,7 @@ def evaluate(
         row["apd_joints_cm"] = 100 * metrics.apd(joints)
         row["min_ade_path_cm"] = 100 * metrics.min_ade(path, c["g"][:, None, :3, 3])
         row["min_ade_joints_cm"] = 100 * metrics.min_ade(joints, gt_joints)
+        row["mean_ade_path_cm"] = 100 * metrics.mean_ade(path, c["g"][:, None, :3, 3])
         per_clip.append(row)
         ref = {"floating_cm": 100 * metrics.floating_error(c["g"][None], limb, c["p_bg"], mask), **gt_phys}
         refs.append(ref)
@@ -298,6 +301,40 @@ def mean_report(docs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """The metric-by-metric mean of several metrics.json documents (e.g. one per training seed)."""
     keys = [k for k in METRICS if all(k in d["metrics"] for d in docs)]
     return {"metrics": {k: sum(float(d["metrics"][k]) for d in docs) / len(docs) for k in keys}}
+
+
+def paired_difference(a_docs: Sequence[Mapping[str, Any]], b_docs: Sequence[Mapping[str, Any]], metric: str,
+                      n_boot: int = 2000, seed: int = 0) -> dict[str, float]:
+    """Mean per-clip difference ``a - b`` of ``metric`` between two models, with its bootstrap interval.
+
+    ``a_docs[k]`` and ``b_docs[k]`` are metrics.json documents of the same held-out clips (one pair
+    per training seed, evaluated with the same options), so each clip is compared with itself; the
+    pairs of all seeds are pooled and resampled.
+
+    Returns:
+        {"mean": ..., "lo": ..., "hi": ..., "a_lower_share": share of pairs where a < b, "pairs": n}.
+
+    Example:
+        >>> a = {"per_clip": [{"floating_cm": 1.0}, {"floating_cm": 2.0}]}
+        >>> b = {"per_clip": [{"floating_cm": 1.5}, {"floating_cm": 2.5}]}
+        >>> paired_difference([a], [b], "floating_cm")["mean"]
+        -0.5
+    """
+    import numpy as np
+
+    from pets_usd.model.locomotion import bootstrap_ci
+
+    if len(a_docs) != len(b_docs):
+        raise ValueError(f"paired_difference: {len(a_docs)} documents against {len(b_docs)}")
+    diffs = []
+    for a, b in zip(a_docs, b_docs):
+        ca, cb = a["per_clip"], b["per_clip"]
+        if len(ca) != len(cb):
+            raise ValueError(f"paired_difference: {len(ca)} clips against {len(cb)}; evaluate both on the same clips")
+        diffs += [float(x[metric]) - float(y[metric]) for x, y in zip(ca, cb)]
+    d = np.asarray(diffs)
+    lo, hi = bootstrap_ci(diffs, n_boot=n_boot, seed=seed)
+    return {"mean": float(d.mean()), "lo": lo, "hi": hi, "a_lower_share": float((d < 0).mean()), "pairs": len(d)}
 
 
 def write_ablation_json(reports: Mapping[str, Any], path: str | os.PathLike, force: bool = False) -> list[dict[str, Any]]:

@@ -111,3 +111,17 @@ def apd(samples: Tensor) -> float:
 def min_ade(samples: Tensor, gt: Tensor) -> float:
     """Best-of-N average displacement error: samples [N, F, K, 3], gt [F, K, 3] -> min_n mean |x - gt|."""
     return float((samples - gt).norm(dim=-1).mean(dim=(1, 2)).min())
+
+
+def mean_ade(samples: Tensor, gt: Tensor) -> float:
+    """Average displacement error over all N samples [N, F, K, 3] against gt [F, K, 3] -> mean_n mean |x - gt|.
+
+    The ground truth of a calibrated generator is one more draw from the samples' distribution,
+    so its mean ADE equals the samples' :func:`apd`; a larger mean ADE means samples too alike.
+
+    Example:
+        >>> s = torch.stack([torch.zeros(2, 1, 3), torch.ones(2, 1, 3)])
+        >>> round(mean_ade(s, torch.zeros(2, 1, 3)) ** 2, 6)
+        0.75
+    """
+    return float((samples - gt).norm(dim=-1).mean())

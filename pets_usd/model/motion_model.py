@@ -317,7 +317,8 @@ class MotionModel(nn.Module):
         z_a = torch.randn(num_samples, cfg.latent_articulation, generator=generator).to(dev)
         cond = self.condition_code(batch, g0)
         mu_p, lv_p = self.trajectory.prior(cond)
-        dg = self._denorm_dg(self.trajectory.decode(mu_p + eps * (0.5 * lv_p).exp(), cond))
+        sd = (0.5 * lv_p).exp() * cfg.prior_temperature
+        dg = self._denorm_dg(self.trajectory.decode(mu_p + eps * sd, cond))
         if prefix_steps is not None:
             dg = ease_from_steps(dg, torch.as_tensor(prefix_steps, dtype=dg.dtype, device=dev))
         g = compose_steps(g0, dg)

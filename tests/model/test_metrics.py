@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from pets_usd.model import metrics
@@ -82,6 +83,7 @@ def test_apd_and_min_ade():
     assert metrics.apd(s[:1]) == 0.0
     assert metrics.min_ade(s, b) == 0.0
     assert abs(metrics.min_ade(torch.stack([a]), b) - 3**0.5) < 1e-6
+    assert abs(metrics.mean_ade(s, b) - 2 * 3**0.5 / 3) < 1e-6  # two of the three samples are sqrt(3) away
 
 
 def test_evaluate_report_files_and_ground_truth_reference(tmp_path):
@@ -146,3 +148,16 @@ def test_ablation_json_rows_and_seed_means(tmp_path):
     assert rows == json.loads((tmp_path / "ablation.json").read_text())
     assert rows[0] == {"name": "full", "recon_l1_cm": 4.0, "floating_cm": 2.0}
     assert rows[1] == {"name": "full (seed 0)", "recon_l1_cm": 2.0, "floating_cm": 1.0}
+
+
+def test_paired_difference_compares_each_clip_with_itself():
+    from pets_usd.model.evaluate import paired_difference
+
+    # clip values vary far more between clips (0..9) than between models (a is 0.1 lower on each),
+    # so only a paired comparison finds the difference: its interval lies below zero
+    a = [{"per_clip": [{"floating_cm": c - 0.1} for c in range(10)]}, {"per_clip": [{"floating_cm": c + 0.4} for c in range(10)]}]
+    b = [{"per_clip": [{"floating_cm": float(c)} for c in range(10)]}, {"per_clip": [{"floating_cm": c + 0.5} for c in range(10)]}]
+    d = paired_difference(a, b, "floating_cm")
+    assert d["pairs"] == 20 and abs(d["mean"] + 0.1) < 1e-9 and d["hi"] < 0 and d["a_lower_share"] == 1.0
+    with pytest.raises(ValueError, match="same clips"):
+        paired_difference(a, [{"per_clip": b[0]["per_clip"][:5]}, b[1]], "floating_cm")

@@ -239,3 +239,30 @@ def test_goal_end_scope_jumps_counts_only_windows_that_jump():
                     for i in range(4)]
         assert float(jumps(b, *eps, aux=keep)["goal_end"]) == pytest.approx(per_clip[1] / 4, rel=1e-5)
         assert float(every(b, *eps, aux=keep)["goal_end"]) == pytest.approx(sum(per_clip) / 4, rel=1e-5)
+
+
+def test_prior_temperature_scales_the_latent_draws_around_the_prior_mean():
+    c = synthetic_clip(0)
+    cond = {"p_bg": c["p_bg"], "p_limb": c["p_limb"], "d_fg": c["d_fg"], "g0": c["g"][0], "a0": c["a"][0]}
+    torch.manual_seed(0)
+    m = MotionModel(tiny_config()).eval()
+    seen = []
+    decode = m.trajectory.decode
+    m.trajectory.decode = lambda z, cd: seen.append(z) or decode(z, cd)  # records the latents the sampler decodes
+    mu_p, _ = m.trajectory.prior(m.condition_code({k: cond[k][None] for k in ("p_bg", "p_limb", "d_fg")}, c["g"][:1]))
+    with torch.no_grad():
+        g1, _ = m.sample(cond, 6, torch.Generator().manual_seed(3))
+        m.cfg.prior_temperature = 2.5
+        g2, _ = m.sample(cond, 6, torch.Generator().manual_seed(3))
+    assert torch.allclose(seen[1] - mu_p, 2.5 * (seen[0] - mu_p), atol=1e-5)
+    assert not torch.equal(g1, g2)
+    with pytest.raises(ValueError, match="prior_temperature"):
+        tiny_config(prior_temperature=0.0).check()
+
+
+def test_a_config_saved_before_the_prior_temperature_samples_at_one():
+    from pets_usd.model.config import ModelConfig
+
+    saved = tiny_config().to_dict()
+    saved.pop("prior_temperature")
+    assert ModelConfig.from_saved(saved).prior_temperature == 1.0
