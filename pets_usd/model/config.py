@@ -92,9 +92,13 @@ class ModelConfig:
     tilt_weight: float = 0.0
     # sampling only (generation and evaluation; training's prior draws stay at 1): the learnt
     # prior's standard deviation is multiplied by this. At 1 the samples are far narrower than the
-    # data: on held-out windows the ground truth lies 16 cm from the samples on average, the
-    # samples 4.6 cm from each other (a calibrated model has the two equal; see docs/temperature.md)
-    prior_temperature: float = 1.0
+    # data: on held-out windows the ground truth lies 13.7 cm from the samples on average (mean
+    # ADE), the samples 4.3 cm from each other (APD; a calibrated generator has the two equal),
+    # although the prior itself matches the posteriors (E[((mu_q - mu_p)^2 + s_q^2) / s_p^2] = 1.00).
+    # 1.75 is the grid's {1, 1.25, 1.5, 1.75, 2} smallest value with APD >= 6.8 cm (issue 13):
+    # APD 7.9, floating 6.97 cm (6.91 at 1), whole shots and goals as at 1; at 2 the bedroom's raw
+    # planted share fell 0.78 -> 0.71 (samples/checkpoint_card.md)
+    prior_temperature: float = 1.75
     # L1 between where a prior draw (the sampling path, z ~ p(z | c)) ends and the goal it was
     # given, position / path_scale_m + heading / heading_scale_rad, in clips whose goal is kept
     # (the posterior reconstruction alone never trains the draws generation uses to arrive). Off

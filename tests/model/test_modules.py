@@ -245,7 +245,7 @@ def test_prior_temperature_scales_the_latent_draws_around_the_prior_mean():
     c = synthetic_clip(0)
     cond = {"p_bg": c["p_bg"], "p_limb": c["p_limb"], "d_fg": c["d_fg"], "g0": c["g"][0], "a0": c["a"][0]}
     torch.manual_seed(0)
-    m = MotionModel(tiny_config()).eval()
+    m = MotionModel(tiny_config(prior_temperature=1.0)).eval()
     seen = []
     decode = m.trajectory.decode
     m.trajectory.decode = lambda z, cd: seen.append(z) or decode(z, cd)  # records the latents the sampler decodes
