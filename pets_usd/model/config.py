@@ -95,7 +95,7 @@ class ModelConfig:
     # data: on held-out windows the ground truth lies 13.7 cm from the samples on average (mean
     # ADE), the samples 4.3 cm from each other (APD; a calibrated generator has the two equal),
     # although the prior itself matches the posteriors (E[((mu_q - mu_p)^2 + s_q^2) / s_p^2] = 1.00).
-    # 1.75 is the grid's {1, 1.25, 1.5, 1.75, 2} smallest value with APD >= 6.8 cm (issue 13):
+    # 1.75 is the smallest of the grid {1, 1.5, 1.75, 2} with APD >= 6.8 cm (issue 13):
     # APD 7.9, floating 6.97 cm (6.91 at 1), whole shots and goals as at 1; at 2 the bedroom's raw
     # planted share fell 0.78 -> 0.71 (samples/checkpoint_card.md)
     prior_temperature: float = 1.75

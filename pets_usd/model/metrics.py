@@ -117,7 +117,7 @@ def mean_ade(samples: Tensor, gt: Tensor) -> float:
     """Average displacement error over all N samples [N, F, K, 3] against gt [F, K, 3] -> mean_n mean |x - gt|.
 
     The ground truth of a calibrated generator is one more draw from the samples' distribution,
-    so its mean ADE equals the samples' :func:`apd`; a larger mean ADE means samples too alike.
+    so its mean ADE equals the samples' :func:`apd` in expectation; a larger one means samples too alike.
 
     Example:
         >>> s = torch.stack([torch.zeros(2, 1, 3), torch.ones(2, 1, 3)])
