@@ -177,9 +177,10 @@ def evaluate(
         win_gt.append(window_paths(c["g"].double().numpy(), steps))
         row["apd_path_cm"] = 100 * metrics.apd(path)
         row["apd_joints_cm"] = 100 * metrics.apd(joints)
-        row["min_ade_path_cm"] = 100 * metrics.min_ade(path, c["g"][:, None, :3, 3])
+        gt_path = c["g"][:, None, :3, 3]
+        row["min_ade_path_cm"] = 100 * metrics.min_ade(path, gt_path)
         row["min_ade_joints_cm"] = 100 * metrics.min_ade(joints, gt_joints)
-        row["mean_ade_path_cm"] = 100 * metrics.mean_ade(path, c["g"][:, None, :3, 3])
+        row["mean_ade_path_cm"] = 100 * metrics.mean_ade(path, gt_path)
         per_clip.append(row)
         ref = {"floating_cm": 100 * metrics.floating_error(c["g"][None], limb, c["p_bg"], mask), **gt_phys}
         refs.append(ref)

@@ -108,13 +108,18 @@ def apd(samples: Tensor) -> float:
     return sum(pairs) / len(pairs)
 
 
+def ade(samples: Tensor, gt: Tensor) -> Tensor:
+    """Average displacement error of each of N samples [N, F, K, 3] against gt [F, K, 3] -> [N] (mean |x - gt|)."""
+    return (samples - gt).norm(dim=-1).mean(dim=(1, 2))
+
+
 def min_ade(samples: Tensor, gt: Tensor) -> float:
-    """Best-of-N average displacement error: samples [N, F, K, 3], gt [F, K, 3] -> min_n mean |x - gt|."""
-    return float((samples - gt).norm(dim=-1).mean(dim=(1, 2)).min())
+    """Best-of-N average displacement error: the smallest :func:`ade` of the N samples."""
+    return float(ade(samples, gt).min())
 
 
 def mean_ade(samples: Tensor, gt: Tensor) -> float:
-    """Average displacement error over all N samples [N, F, K, 3] against gt [F, K, 3] -> mean_n mean |x - gt|.
+    """The mean :func:`ade` of the N samples [N, F, K, 3] against gt [F, K, 3].
 
     The ground truth of a calibrated generator is one more draw from the samples' distribution,
     so its mean ADE equals the samples' :func:`apd` in expectation; a larger one means samples too alike.
@@ -124,4 +129,4 @@ def mean_ade(samples: Tensor, gt: Tensor) -> float:
         >>> round(mean_ade(s, torch.zeros(2, 1, 3)) ** 2, 6)
         0.75
     """
-    return float((samples - gt).norm(dim=-1).mean())
+    return float(ade(samples, gt).mean())
