@@ -119,6 +119,46 @@ def resolution(text: str) -> tuple[int, int]:
     return w, h
 
 
+def span(text: str) -> tuple[float, float]:
+    """``MIN,MAX`` (e.g. ``3,4.5``; one number for both) -> (min, max); an ``argparse`` type.
+
+    Example:
+        >>> span("3,4.5"), span("2")
+        ((3.0, 4.5), (2.0, 2.0))
+    """
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (1, 2) or not all(v == v for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r} is not MIN,MAX (e.g. 3,4.5)")
+    return values[0], values[-1]
+
+
+def add_wandering(p) -> None:
+    """``--wander-distance``, ``--wander-rest``, ``--wander-set-off``: :class:`pets_usd.generate.goals.WanderConfig`
+    (see :func:`wandering`; the help quotes its defaults, which ``tests/cli`` checks against the config)."""
+    p.add_argument("--wander-distance", type=span, metavar="MIN,MAX",
+                   help="metres (x the pet's body scale) from a wandering pet to each next goal (default 1,4)")
+    p.add_argument("--wander-rest", type=span, metavar="MIN,MAX",
+                   help="seconds a wandering pet rests before each walk, drawn between MIN and MAX (default: as long "
+                        "as the training corpus's cats rest, 3.1,4.5; 0: no rests)")
+    p.add_argument("--wander-set-off", action="store_true",
+                   help="a wandering pet sets off at once instead of resting first")
+
+
+def wandering(args):
+    """The :class:`~pets_usd.generate.goals.WanderConfig` of the wandering flags (the library's defaults
+    for those not given)."""
+    from pets_usd.generate.goals import WanderConfig
+
+    given = {k: v for k, v in (("distance", args.wander_distance), ("rest", args.wander_rest)) if v is not None}
+    if args.wander_set_off:
+        given["rest_first"] = False
+    with flags_for({"distance": "--wander-distance", "rest": "--wander-rest"}):
+        return WanderConfig(**given)
+
+
 def key_value(text: str) -> tuple[str, str]:
     """``KEY=VALUE`` -> (key, value); an ``argparse`` type."""
     key, sep, value = text.partition("=")
@@ -127,5 +167,5 @@ def key_value(text: str) -> tuple[str, str]:
     return key, value
 
 
-__all__ = ["add_config_flag", "add_force", "add_skinning", "add_units", "add_up", "cli_error", "config_default",
-           "flag_name", "flags_for", "key_value", "resolution"]
+__all__ = ["add_config_flag", "add_force", "add_skinning", "add_units", "add_up", "add_wandering", "cli_error",
+           "config_default", "flag_name", "flags_for", "key_value", "resolution", "span", "wandering"]

@@ -26,6 +26,8 @@ class DemoConfig:
         width, height, spp: preview render size and quality (denoised, so 8 spp is clean).
         render: render the preview (MP4, GIF, contact sheet).
         checkpoint: None = the shipped checkpoint.
+        set_off: the cat sets off at once (a 6 s shot would otherwise spend half its length in the
+            wanderer's first rest, :attr:`pets_usd.generate.goals.WanderConfig.rest_first`).
     """
 
     room_seed: int = 7
@@ -37,6 +39,7 @@ class DemoConfig:
     spp: int = 8
     render: bool = True
     checkpoint: str | None = None
+    set_off: bool = True
 
 
 @dataclass
@@ -99,6 +102,7 @@ def preview_settings(config: DemoConfig = DemoConfig(), force: bool = False, pro
 def run_demo(out_dir: str | os.PathLike, config: DemoConfig = DemoConfig(), force: bool = False,
              progress: bool = False) -> DemoSummary:
     """Build the sample room and the cat, generate motions near the sofa, render a preview."""
+    from pets_usd.generate.goals import WanderConfig
     from pets_usd.generate.sampling import GenerateConfig, generate
     from pets_usd.generate.scene_metrics import motion_floating_error
     from pets_usd.generate.scene_query import SceneQuery
@@ -121,7 +125,7 @@ def run_demo(out_dir: str | os.PathLike, config: DemoConfig = DemoConfig(), forc
     start = start_near_sofa(room, query, np.random.default_rng(config.seed))
     start_text = f"{start[0]:.4f},{start[1]:.4f},{start[2]:.4f},{np.degrees(start[3]):.2f}"
     gen_cfg = GenerateConfig(samples=config.samples, seconds=config.seconds, seed=config.seed,
-                             checkpoint=config.checkpoint)
+                             checkpoint=config.checkpoint, wandering=WanderConfig(rest_first=not config.set_off))
     result = generate(room_path, cat_path, out / "shot.usda", gen_cfg, start=start_text, force=force, progress=progress)
     summary.files += [*result.animations.values(), result.shot]
     rng = np.random.default_rng(0)

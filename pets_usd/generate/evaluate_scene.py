@@ -36,6 +36,7 @@ Every summary figure carries a seeded percentile bootstrap interval over clips.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import tempfile
@@ -336,10 +337,19 @@ def reference_records(corpus: str | os.PathLike, split: str, num_steps: int, mod
     return out
 
 
-def _generate_stage(stage: Path, pet: Path, model, samples: int, seconds: float, seed: int, cleanup: bool, work: Path):
+def _default_wandering():
+    from pets_usd.generate.goals import WanderConfig
+
+    return WanderConfig()
+
+
+def _generate_stage(stage: Path, pet: Path, model, samples: int, seconds: float, seed: int, cleanup: bool, work: Path,
+                    wandering=None):
     from pets_usd.generate.sampling import GenerateConfig, generate
 
     cfg = GenerateConfig(samples=samples, seconds=seconds, seed=seed, contact_cleanup=cleanup)
+    if wandering is not None:
+        cfg = dataclasses.replace(cfg, wandering=wandering)
     res = generate(stage, pet, work / f"shot_{'clean' if cleanup else 'raw'}.usda", cfg, auto_start=True, force=True,
                    model=model)
     return list(res.motions.values())
@@ -348,7 +358,7 @@ def _generate_stage(stage: Path, pet: Path, model, samples: int, seconds: float,
 def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike | None = None, samples: int = 10,
                    seconds: float = 10.0, seed: int = 0, cleanup: bool = True, checkpoint: str | None = None,
                    reference: str | os.PathLike | None = None, reference_split: str = "val", n_boot: int = 2000,
-                   starts: int = 1, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+                   starts: int = 1, progress: Callable[[str], None] | None = None, wandering=None) -> dict[str, Any]:
     """Run the generator on ``stages`` and measure its motions (raw, and cleaned unless ``cleanup`` is False).
 
     Args:
@@ -363,6 +373,7 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
         starts: automatic starts per stage: seeds ``seed`` .. ``seed + starts - 1``, ``samples`` each
             (APD is among the samples of one start).
         progress: called with a short line per finished step (None: silent).
+        wandering: how the pet wanders (:class:`~pets_usd.generate.goals.WanderConfig`; None: its default).
 
     Returns:
         A JSON-ready document: ``info``, ``raw`` (and ``cleaned``) with ``summary``, ``per_stage``
@@ -407,7 +418,7 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
                 query = SceneQuery(scene, template.skeleton.body_length, float(template.points[:, 1].max()))
                 for j in range(starts):
                     k_seed = seed + j
-                    motions = _generate_stage(stage, pet_path, model, samples, seconds, k_seed, clean, work)
+                    motions = _generate_stage(stage, pet_path, model, samples, seconds, k_seed, clean, work, wandering)
                     rng = np.random.default_rng([k_seed, si, 29])
                     recs = []
                     for i, m in enumerate(motions):
@@ -431,6 +442,7 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
                         "clips": [r.to_dict() for r in records], "_records": records}
     info = {"stages": [str(p) for p in paths], "pet": str(pet) if pet else "template cat", "samples": samples,
             "seconds": seconds, "seed": seed, "starts": starts, "checkpoint": model_id(model), "leg_height_m": h, "model_fps": model_fps,
+            "wandering": dataclasses.asdict(wandering or _default_wandering()),
             "seam_period_model_frames": stride, "bootstrap": {"resamples": n_boot, "level": 0.95, "seed": seed},
             "definitions": {k: d for k, (d, _) in SCENE_SUMMARY.items()}}
     doc: dict[str, Any] = {"info": info}

@@ -25,12 +25,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pets_usd.core.errors import InputError
+from pets_usd.core.errors import ConfigError, InputError
 from pets_usd.core.motion import BEHAVIOURS
 from pets_usd.generate.affordances import JUMP, Affordances
 from pets_usd.generate.direction import Beat, Direction
 
-__all__ = ["ARRIVAL_BEHAVIOURS", "GoalPlanner", "ResolvedGoal", "ShotPlan", "plan_shot", "prim_top", "resolve_direction"]
+__all__ = ["ARRIVAL_BEHAVIOURS", "GoalPlanner", "ResolvedGoal", "ShotPlan", "WanderConfig", "plan_shot", "prim_top",
+           "resolve_direction"]
 
 WALK_SPEED = 0.75  # m/s for a 0.45 m cat: the middle of the 0.5-1 m/s walk
 TROT_SPEED = 1.4
@@ -213,6 +214,46 @@ def _nearest_hint(affordances: Affordances, reach: np.ndarray, point, frame) -> 
 # ---------------------------------------------------------------------- planning
 
 
+@dataclass(frozen=True)
+class WanderConfig:
+    """How a wandering pet (no direction given) picks its goals.
+
+    The rests are the training corpus's own (96 clips of its training rooms, still = slower than
+    a slow walk, session 11): its cats rest 3.1-4.5 s between two walks (middle half) and every
+    clip starts still (median 3.4 s), so a wandering cat rests as the cats it learnt from. Its
+    walks are longer than the corpus's bouts (0.8-1.9 m, middle half), which the model steps
+    through worse: with those as ``distance``, the bedroom's raw planted share while moving fell
+    from 0.78 to 0.63 and 8 % of its runs glided.
+
+    Attributes:
+        distance: (min, max) metres (x body scale) from the pet to its next goal.
+        rest: (min, max) seconds it stays at each goal before it picks the next one, drawn
+            uniformly. A rest is a whole number of chained clips, the nearest to the seconds
+            drawn; 0 (under half a clip) leaves only the one clip an arrival behaviour (sit,
+            lie, ...) settles in.
+        rest_first: the shot starts with a rest too (False: it sets off at once).
+
+    Example:
+        >>> WanderConfig(rest=(0.0, 0.0)).rest
+        (0.0, 0.0)
+        >>> WanderConfig(rest=(5.0, 2.0))
+        Traceback (most recent call last):
+            ...
+        pets_usd.core.errors.ConfigError: rest 5,2: expected seconds MIN,MAX with 0 <= MIN <= MAX <= 60
+    """
+
+    distance: tuple[float, float] = (1.0, 4.0)
+    rest: tuple[float, float] = (3.1, 4.5)
+    rest_first: bool = True
+
+    def __post_init__(self):
+        (d0, d1), (r0, r1) = self.distance, self.rest
+        if not 0 < d0 <= d1 <= 100:
+            raise ConfigError("distance", f"{d0:g},{d1:g}", "metres MIN,MAX with 0 < MIN <= MAX <= 100")
+        if not 0 <= r0 <= r1 <= 60:
+            raise ConfigError("rest", f"{r0:g},{r1:g}", "seconds MIN,MAX with 0 <= MIN <= MAX <= 60")
+
+
 @dataclass
 class _State:
     beat: int = 0
@@ -246,11 +287,12 @@ class GoalPlanner:
             waypoint is pulled back along the route until the straight line to it is clear of
             furniture (the model heads straight for its goal and does not steer round what is in
             the way).
+        wandering: how wandering goals are picked.
     """
 
     def __init__(self, affordances: Affordances, goals: list[ResolvedGoal], clip_seconds: float, body_scale: float = 1.0,
                  seed: int = 0, wander: bool | None = None, arrive: float = 0.15, advance_seconds: float | None = None,
-                 query=None):
+                 query=None, wandering: WanderConfig = WanderConfig()):
         self.affordances = affordances
         self.query = query
         self.goals = list(goals)
@@ -259,6 +301,7 @@ class GoalPlanner:
         self.scale = float(body_scale)
         self.seed = int(seed)
         self.wander = (not self.goals) if wander is None else bool(wander)
+        self.wandering = wandering
         self.arrive = arrive * self.scale
         self._states: dict[int, _State] = {}
         self.log: dict[int, list[tuple[int, np.ndarray | None, str | None]]] = {}
@@ -283,8 +326,15 @@ class GoalPlanner:
 
     def _state(self, s: int, clip: int) -> _State:
         if clip == 0 or s not in self._states:
-            self._states[s] = _State(goals=list(self.goals), rng=np.random.default_rng([self.seed, s, 0x77616E64]))
+            st = _State(goals=list(self.goals), rng=np.random.default_rng([self.seed, s, 0x77616E64]))
+            if self.wander and not self.goals and self.wandering.rest_first:
+                st.goals.append(ResolvedGoal(Beat(wait=self._rest_seconds(st)), None, None, "wander rest"))
+            self._states[s] = st
         return self._states[s]
+
+    def _rest_seconds(self, st: _State) -> float:
+        """A wandering rest: seconds drawn from :attr:`WanderConfig.rest`, as the nearest whole number of clips."""
+        return round(float(st.rng.uniform(*self.wandering.rest)) / self.advance_seconds) * self.advance_seconds
 
     def _next(self, s: int, clip: int, pose: np.ndarray) -> tuple[np.ndarray | None, str | None]:
         st = self._state(s, clip)
@@ -299,7 +349,7 @@ class GoalPlanner:
             beat = g.beat
             if g.position is None:  # stay here: a wait or a behaviour in place
                 if st.hold is None:
-                    st.hold = max(1, math.ceil(beat.wait / self.advance_seconds)) if (beat.wait or beat.behavior) else 0
+                    st.hold = max(1, self._clips(beat.wait)) if (beat.wait or beat.behavior) else 0
                     st.last = pos.copy()
                 if st.hold > 0:
                     st.hold -= 1
@@ -323,7 +373,7 @@ class GoalPlanner:
                 st.arrived = True
                 post = beat.behavior in ARRIVAL_BEHAVIOURS
                 st.rest = beat.behavior if post else None
-                st.hold = math.ceil(beat.wait / self.advance_seconds) if beat.wait else (1 if post else 0)
+                st.hold = self._clips(beat.wait) if beat.wait else (1 if post else 0)
             if st.hold > 0:
                 st.hold -= 1
                 st.label = beat.behavior if beat.behavior in ARRIVAL_BEHAVIOURS else "idle"
@@ -331,6 +381,10 @@ class GoalPlanner:
                 return g.position.copy(), st.label
             self._advance(st)
         return (None if st.last is None else st.last.copy()), st.label
+
+    def _clips(self, seconds: float) -> int:
+        """Chained clips that cover ``seconds`` (a whole number of clips' seconds gives that number)."""
+        return math.ceil(seconds / self.advance_seconds - 1e-6)
 
     @staticmethod
     def _advance(st: _State) -> None:
@@ -404,9 +458,10 @@ class GoalPlanner:
         return bool(np.all(dist >= length))
 
     def _wander_goal(self, st: _State, pos: np.ndarray) -> ResolvedGoal:
-        """A seeded random spot 1-4 m (x body scale) away that the pet reaches by walking, with a random
-        arrival behaviour; on a raised surface (a seat, a bed: more ground than it holds lies lower than
-        a step below it, by a route with jumps), a spot on that lower ground, reached by jumping down."""
+        """A seeded random spot :attr:`WanderConfig.distance` away that the pet reaches by walking, with a
+        random arrival behaviour and a rest there; on a raised surface (a seat, a bed: more ground than
+        it holds lies lower than a step below it, by a route with jumps), a spot on that lower ground,
+        reached by jumping down."""
         aff = self.affordances
         here = aff.nearest_node(pos)
         walk = aff.reachable_from(here, walk_only=True)
@@ -414,10 +469,11 @@ class GoalPlanner:
         down = bool(lower.sum() > walk.sum())
         ids = np.flatnonzero(lower if down else walk)
         d = np.linalg.norm(aff.nodes[ids] - pos, axis=1)
-        ring = ids[(d >= 1.0 * self.scale) & (d <= 4.0 * self.scale)]
+        near, far = self.wandering.distance
+        ring = ids[(d >= near * self.scale) & (d <= far * self.scale)]
         pick = int(st.rng.choice(ring if len(ring) else ids))
         behavior = str(st.rng.choice(np.array(["idle", "sit", "lie", "groom", "walk", "trot"])))
-        beat = Beat(goal=None, behavior=behavior)
+        beat = Beat(goal=None, behavior=behavior, wait=self._rest_seconds(st))
         return ResolvedGoal(beat, aff.nodes[pick].copy(), pick, f"wander {pick}", jumps=down)
 
 
@@ -445,7 +501,7 @@ class ShotPlan:
 
 def plan_shot(stage, scene_label: str, query, skeleton, start_pose: np.ndarray, direction: Direction | None,
               frame, clip_seconds: float, seed: int, wander: bool = True, scene_key: str | None = None,
-              time=None, advance_seconds: float | None = None) -> ShotPlan:
+              time=None, advance_seconds: float | None = None, wandering: WanderConfig = WanderConfig()) -> ShotPlan:
     """Affordances (cached under ``scene_key``), the direction resolved and checked, and its planner.
 
     Raises:
@@ -464,7 +520,7 @@ def plan_shot(stage, scene_label: str, query, skeleton, start_pose: np.ndarray, 
         return ShotPlan(None, [], [], aff, hit)
     goals = resolve_direction(direction, aff, query, stage, frame, start_pose, scene_label, time) if directed else []
     planner = GoalPlanner(aff, goals, clip_seconds, skeleton.body_scale, seed, wander=None if directed else True,
-                          advance_seconds=advance_seconds, query=query)
+                          advance_seconds=advance_seconds, query=query, wandering=wandering)
     shot_goals, where = [], start_pose[:3, 3]
     for i, g in enumerate(goals):
         where = g.position if g.position is not None else where

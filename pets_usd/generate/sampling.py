@@ -24,6 +24,7 @@ import numpy as np
 from pets_usd.core.errors import ConfigError, InputError, PetsError
 from pets_usd.core.io import check_writable, rollback_on_error
 from pets_usd.core.motion import Motion, resample
+from pets_usd.generate.goals import WanderConfig
 from pets_usd.usd.stage import StageFrame
 
 
@@ -50,6 +51,7 @@ class GenerateConfig:
         widest_start: an automatic start is the first of :data:`AUTO_START_SPOTS` valid spots from
             which the pet can walk over the most ground (:func:`_widest_start`); False: the first
             valid spot drawn, which in a scanned room can be a sliver of floor behind a wall.
+        wandering: how a pet with no direction picks its goals and how long it rests at each.
     """
 
     samples: int = 3
@@ -62,6 +64,7 @@ class GenerateConfig:
     asset_paths: str = "auto"
     clip_stride: int | None = None
     widest_start: bool = True
+    wandering: WanderConfig = WanderConfig()
 
 
 @dataclass
@@ -503,7 +506,8 @@ def generate(
     plan = plan_shot(stage, str(scene), query, template.skeleton, start_pose, direction, frame,
                      model.cfg.num_steps / model.cfg.fps, config.seed, wander,
                      _scene_key(stage, config) if config.use_cache else None, config.time,
-                     advance_seconds=chain_stride(model.cfg, config.clip_stride) / model.cfg.fps)
+                     advance_seconds=chain_stride(model.cfg, config.clip_stride) / model.cfg.fps,
+                     wandering=config.wandering)
     timings["affordances"] = time.perf_counter() - t0
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
                              progress, timings, query if config.contact_cleanup else None, goals=plan.planner,

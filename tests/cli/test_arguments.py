@@ -69,3 +69,35 @@ def test_demo_and_render_share_the_resolution_parser():
         assert build_parser().parse_args(cmd).res == (64, 48)
     with pytest.raises(SystemExit):
         build_parser().parse_args(["demo", "--res", "big"])
+
+
+@pytest.mark.parametrize("command", [["generate", "--scene", "s.usda", "--pet", "c.usda", "--auto-start", "-o", "o.usda"],
+                                     ["eval-scene", "s.usda", "--json", "o.json"]])
+def test_wandering_flags_build_the_library_config(command):
+    from pets_usd.cli.arguments import wandering
+    from pets_usd.cli.main import build_parser
+    from pets_usd.core.errors import CLIError
+    from pets_usd.generate.goals import WanderConfig
+
+    parse = build_parser().parse_args
+    assert wandering(parse(command)) == WanderConfig()
+    got = wandering(parse(command + ["--wander-rest", "0", "--wander-distance", "2,3", "--wander-set-off"]))
+    assert got == WanderConfig(distance=(2.0, 3.0), rest=(0.0, 0.0), rest_first=False)
+    with pytest.raises(CLIError, match="--wander-rest 5,2: expected seconds"):
+        wandering(parse(command + ["--wander-rest", "5,2"]))
+    with pytest.raises(SystemExit):
+        parse(command + ["--wander-rest", "soon"])
+
+
+def test_wandering_help_quotes_the_library_defaults():
+    """The CLI cannot import the planner to read its defaults (``--help`` stays light), so it quotes them."""
+    from pets_usd.cli.main import build_parser
+    from pets_usd.generate.goals import WanderConfig
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    helps = {a.dest: a.help for a in sub.choices["generate"]._actions}
+    d = WanderConfig()
+    assert f"default {d.distance[0]:g},{d.distance[1]:g})" in helps["wander_distance"]
+    assert f"{d.rest[0]:g},{d.rest[1]:g};" in helps["wander_rest"]
+    assert d.rest_first and "sets off at once" in helps["wander_set_off"]

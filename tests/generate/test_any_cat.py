@@ -22,6 +22,7 @@ from pets_usd.core.errors import PetsError
 from pets_usd.core.kinematics.legs import leg_chains
 from pets_usd.core.species.quad import quad_from_rest
 from pets_usd.core.species.template import CatTemplate, default_cat
+from pets_usd.generate.goals import WanderConfig
 from pets_usd.generate.sampling import GenerateConfig, generate
 from pets_usd.usd.asset import write_cat_asset
 
@@ -29,6 +30,8 @@ pytestmark = pytest.mark.slow  # the matrix: 9 cats x 2 rooms x (cleaned + raw) 
 
 ROOMS = ("procedural", "bedroom")
 SAMPLES, SECONDS, SEED = 3, 6.0, 1
+# the motions set off at once: the bodies' locomotion is compared, not the wanderer's first rest
+SET_OFF = WanderConfig(rest_first=False)
 # The raw ratios pool these seeds' 3 x 6 s each (18 motions per cell). At one seed the template
 # cat's own moving fraction ranged 0.34-0.73 over seeds 1-6 in the bedroom (3 of 6 seed pairs
 # 0.7-1.3x apart): a ratio of two 3-motion figures cannot tell cats apart. Per motion the moving
@@ -162,7 +165,8 @@ def matrix(cats, tmp_path_factory):
                 try:
                     for seed in seeds:
                         res = generate(room, asset, d / f"{abs(hash((cat_name, room_name)))}_{tag}_{seed}.usda",
-                                       GenerateConfig(samples=SAMPLES, seconds=SECONDS, seed=seed, contact_cleanup=clean),
+                                       GenerateConfig(samples=SAMPLES, seconds=SECONDS, seed=seed, contact_cleanup=clean,
+                                                      wandering=SET_OFF),
                                        auto_start=True, model=model)
                         motions += res.motions.values()
                         if seed == seeds[0]:

@@ -11,7 +11,7 @@ import pytest
 from pets_usd.core.errors import InputError
 from pets_usd.generate.affordances import build_affordances
 from pets_usd.generate.direction import Beat, Direction
-from pets_usd.generate.goals import WALK_SPEED, GoalPlanner, resolve_direction
+from pets_usd.generate.goals import WALK_SPEED, GoalPlanner, WanderConfig, resolve_direction
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.synth.rooms import generate_room, read_surfaces, room_to_stage
 from pets_usd.usd.scene import read_scene_geometry
@@ -188,3 +188,40 @@ def test_the_goal_evaluation_directs_a_raised_goal_with_a_jump(room):
     labels = [lab for _, lab in trail]
     assert "jump_up" in labels  # asked for as a jump, as generate --goal asks
     assert any(p is not None and np.allclose(p, aff.nodes[node]) for p, _ in trail)
+
+
+def _stays(trail) -> list[int]:
+    """Lengths of the runs of consecutive clips that hand out the same spot (arrival clip + rest)."""
+    runs, last = [], None
+    for p, _ in trail:
+        if last is not None and np.array_equal(p, last):
+            runs[-1] += 1
+        else:
+            runs.append(1)
+        last = p
+    return runs
+
+
+def test_wandering_rests_at_each_goal_as_configured(room):
+    _, _, _, aff = room
+    start = aff.nodes[aff.nearest_node(np.zeros(3))]
+    clip_s = 64 / 30
+    # 4.3 s is two clips of 2.13 s: every goal is held by its arrival clip and two clips of rest
+    resting = _follow(GoalPlanner(aff, [], clip_s, seed=4, wandering=WanderConfig(rest=(4.3, 4.3))), 40, start)
+    runs = _stays(resting)[:-1]  # the last run may be cut by the shot's end
+    assert len(runs) >= 4 and max(runs) == 3 and runs.count(3) >= 4
+    # waypoints on the way (1), a goal and its rest (3), or a rest where the walk's budget ran out (2)
+    assert max(runs) <= 3
+    # no rest: an arrival behaviour settles for one clip, a gait goes on at once
+    brisk = _stays(_follow(GoalPlanner(aff, [], clip_s, seed=4, wandering=WanderConfig(rest=(0.0, 0.0))), 40, start))
+    assert max(brisk[:-1]) <= 2
+    # the default rests as long as the corpus's cats: 3.1-4.5 s, so one or two clips of 2.13 s
+    trail = _follow(GoalPlanner(aff, [], clip_s, seed=4), 40, start)
+    default = _stays(trail)[:-1]
+    assert set(default) - {1} <= {2, 3} and {2, 3} & set(default)
+    # ... and, as every clip of the corpus does, the shot starts with one: the first clips stay put
+    assert np.array_equal(trail[0][0], start) and trail[0][1] == "idle" and default[0] in (2, 3)
+    assert not np.array_equal(_follow(GoalPlanner(aff, [], clip_s, seed=4, wandering=WanderConfig(rest=(0.0, 0.0))),
+                                      1, start)[0][0], start)
+    assert not np.array_equal(_follow(GoalPlanner(aff, [], clip_s, seed=4, wandering=WanderConfig(rest_first=False)),
+                                      1, start)[0][0], start)

@@ -16,7 +16,7 @@ from pets_usd.core.errors import InputError
 from pets_usd.core.species.template import default_cat
 from pets_usd.generate.affordances import build_affordances
 from pets_usd.generate.direction import Direction, direction_from_shot_goals
-from pets_usd.generate.goals import prim_top
+from pets_usd.generate.goals import WanderConfig, prim_top
 from pets_usd.generate.sampling import GenerateConfig, generate
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.model.checkpoint import save_model
@@ -273,7 +273,7 @@ def test_wandering_from_a_raised_surface_jumps_down_and_from_the_floor_walks(wor
     assert abs(on_sofa[1] - 0.45) < HEIGHT_TOL
     on_floor = aff.nodes[aff.nearest_node(np.array([0.0, 0.0, -1.0]))]
     for spot, raised in ((on_sofa, True), (on_floor, False)):
-        planner = GoalPlanner(aff, [], clip_seconds=64 / 30, query=query)
+        planner = GoalPlanner(aff, [], clip_seconds=64 / 30, query=query, wandering=WanderConfig(rest_first=False))
         pose = np.eye(4)
         pose[:3, 3] = spot
         planner(0, 0, pose)
@@ -284,7 +284,8 @@ def test_wandering_from_a_raised_surface_jumps_down_and_from_the_floor_walks(wor
             assert goal.position[1] < 0.05 and jumps >= 1
         else:
             assert abs(goal.position[1]) < 0.05 and jumps == 0
-    cfg = GenerateConfig(samples=1, seconds=8.0, seed=0, use_cache=False)
+    # sets off at once: the jump down, not the first rest, is under test
+    cfg = GenerateConfig(samples=1, seconds=8.0, seed=0, use_cache=False, wandering=WanderConfig(rest_first=False))
     res = generate(room, workdir / "cat.usda", tmp_path / "shot.usda", cfg, start=",".join(f"{v:g}" for v in on_sofa))
     root = next(iter(res.motions.values())).root
     standing = root[0, 1, 3] - 0.45  # the standing root height above its surface

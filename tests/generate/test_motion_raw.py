@@ -162,6 +162,7 @@ def pool(template, tmp_path_factory):
 @pytest.fixture(scope="module")
 def raw(template, tmp_path_factory):
     """Raw samples of the shipped checkpoint on procedural rooms: [(Motion, scene, query)]."""
+    from pets_usd.generate.goals import WanderConfig
     from pets_usd.generate.sampling import GenerateConfig, generate
     from pets_usd.generate.scene_query import SceneQuery
     from pets_usd.synth.rooms import generate_room, write_scene
@@ -173,7 +174,9 @@ def raw(template, tmp_path_factory):
     out = []
     for seed in ROOM_SEEDS:
         room = write_scene(generate_room(np.random.default_rng(seed)), d / f"room_{seed}.usda")
-        cfg = GenerateConfig(samples=SAMPLES, seconds=SECONDS, seed=seed, contact_cleanup=False)
+        # set off at once: the body's locomotion is under test here; eval-scene measures the wanderer's rests
+        cfg = GenerateConfig(samples=SAMPLES, seconds=SECONDS, seed=seed, contact_cleanup=False,
+                             wandering=WanderConfig(rest_first=False))
         res = generate(room, cat, d / f"shot_{seed}.usda", cfg, auto_start=True)
         scene = read_scene_geometry(room)
         query = SceneQuery(scene, template.skeleton.body_length)

@@ -13,6 +13,8 @@ length and net displacement to it. Writes one JSON document."""
 
 
 def add_parser(sub, name, help_text):
+    from pets_usd.cli.arguments import add_wandering
+
     p = sub.add_parser(name, help=help_text, description=DESCRIPTION)
     p.add_argument("stages", nargs="+", metavar="STAGE", help="USD stages (rooms) to generate in")
     p.add_argument("--pet", metavar="CAT", help="pet asset with the quad skeleton (default: the template cat)")
@@ -23,6 +25,7 @@ def add_parser(sub, name, help_text):
                    "N samples each (default 1)")
     p.add_argument("--checkpoint", metavar="CKPT", help="checkpoint folder or .safetensors (default: the shipped one)")
     p.add_argument("--no-contact-cleanup", action="store_true", help="measure the raw model output only")
+    add_wandering(p)
     p.add_argument("--reference", metavar="CORPUS", help="corpus folder whose ground-truth clips are measured for comparison")
     p.add_argument("--reference-split", default="val", choices=("val", "train", "all"),
                    help="which clips of the reference corpus: 'val' = its held-out rooms (default), 'train' or 'all'")
@@ -44,7 +47,7 @@ def run(args) -> int:
     import sys
     from pathlib import Path
 
-    from pets_usd.cli.arguments import cli_error
+    from pets_usd.cli.arguments import cli_error, wandering
     from pets_usd.core.io import check_writable
     from pets_usd.generate.evaluate_scene import evaluate_scene, write_json
 
@@ -60,7 +63,7 @@ def run(args) -> int:
     say = None if getattr(args, "quiet", False) else (lambda msg: print(msg, file=sys.stderr, flush=True))
     doc = evaluate_scene(args.stages, args.pet, args.samples, args.seconds, args.seed, not args.no_contact_cleanup,
                          args.checkpoint, args.reference, args.reference_split, args.bootstrap, args.starts,
-                         progress=say)
+                         progress=say, wandering=wandering(args))
     write_json(doc, args.json_out, force=args.force)
     for key in ("raw", "cleaned", "reference"):
         if key in doc:

@@ -33,6 +33,7 @@ def add_parser(sub, name, help_text):
 
 def _add_goal_arguments(p) -> None:
     """Directing the pet: goals, goal prims, a behaviour, a direction file, goals read back from a shot."""
+    from pets_usd.cli.arguments import add_wandering
     from pets_usd.core.motion import BEHAVIOURS
 
     g = p.add_argument_group("direction", "Where the pet goes (default: it wanders, picking seeded reachable goals). "
@@ -47,6 +48,7 @@ def _add_goal_arguments(p) -> None:
     g.add_argument("--shot-goals", metavar="SHOT", help="regenerate toward the /Shot/Goals of an earlier shot (e.g. after moving them); "
                    "to replace that shot, give it as -o too with --force")
     g.add_argument("--no-wander", action="store_true", help="without goals, leave the motion to the model (no wandering)")
+    add_wandering(g)
 
 
 def _direction(args):
@@ -82,9 +84,10 @@ def run(args) -> int:
         check_request(args.samples, args.seconds, fps)
     from pets_usd.generate.sampling import GenerateConfig, generate
 
+    from pets_usd.cli.arguments import wandering
     cfg = GenerateConfig(samples=args.samples, seconds=args.seconds, seed=args.seed, checkpoint=args.checkpoint,
                          time=args.time, use_cache=not args.no_cache,
-                         contact_cleanup=not args.no_contact_cleanup, asset_paths=args.asset_paths)
+                         contact_cleanup=not args.no_contact_cleanup, asset_paths=args.asset_paths, wandering=wandering(args))
     result = generate(args.scene, args.pet, args.output, cfg, start=args.start, auto_start=args.auto_start,
                       force=args.force, progress=not args.quiet, direction=_direction(args), wander=not args.no_wander)
     timings = {**result.timings, "total": time.perf_counter() - t0}
