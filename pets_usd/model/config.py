@@ -88,7 +88,9 @@ class ModelConfig:
     # (shipped checkpoint, session 7: posterior end pitch 0.00 on 10 of 12 training windows that sit).
     # Off: with 1.0 (session 7, 4000 steps) a sit pitches 0.20 rad, but chained shots stopped turning
     # to their waypoints (goals reached 29 % / 36 %, shipped 60 % / 46 %); with 0.2 no sit pitch (0.01 rad)
-    # and 40 % (a retraining without the term: 48 %)
+    # and 40 % (a retraining without the term: 48 %). Session 11, 1.0 at seeds 0 and 1: a sit asked
+    # from standing pitches 0.20 rad (shipped 0.03), still under goal_metrics' 0.25; goals with the
+    # behaviour 13 / 21 % (procedural), 12 / 8 % (bedroom), the shipped recipe 29 / 21 % and 14 / 6 %
     tilt_weight: float = 0.0
     # sampling only (generation and evaluation; training's prior draws stay at 1): the learnt
     # prior's standard deviation is multiplied by this. At 1 the samples are far narrower than the

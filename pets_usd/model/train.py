@@ -64,7 +64,9 @@ class TrainConfig:
     num_threads: int = 0  # torch.set_num_threads (0 = leave as is)
     # each training window with a jump frame is read this many times per epoch (1 = as often as
     # the rest; jumps are 166 of the 1909 training windows of the shipped corpus). Measured with 4
-    # (session 6): the raw gait degraded in both trainings that used it (ModelConfig.goal_end_weight)
+    # (session 6): the raw gait degraded in both trainings that used it (ModelConfig.goal_end_weight).
+    # Session 11, 4 with settle_repeat 4 alone, seeds 0 and 1: goals with the behaviour 12 / 19 %
+    # (procedural), 10 / 10 % (bedroom), against the shipped recipe's 29 / 21 % and 14 / 6 %
     jump_repeat: int = 1
     # each window that settles into a rest (ends in sit, lie or groom and starts in something
     # else) is read this many times per epoch: such transitions are 109 of the 1909 training
