@@ -337,19 +337,11 @@ def reference_records(corpus: str | os.PathLike, split: str, num_steps: int, mod
     return out
 
 
-def _default_wandering():
-    from pets_usd.generate.goals import WanderConfig
-
-    return WanderConfig()
-
-
 def _generate_stage(stage: Path, pet: Path, model, samples: int, seconds: float, seed: int, cleanup: bool, work: Path,
-                    wandering=None):
+                    wandering):
     from pets_usd.generate.sampling import GenerateConfig, generate
 
-    cfg = GenerateConfig(samples=samples, seconds=seconds, seed=seed, contact_cleanup=cleanup)
-    if wandering is not None:
-        cfg = dataclasses.replace(cfg, wandering=wandering)
+    cfg = GenerateConfig(samples=samples, seconds=seconds, seed=seed, contact_cleanup=cleanup, wandering=wandering)
     res = generate(stage, pet, work / f"shot_{'clean' if cleanup else 'raw'}.usda", cfg, auto_start=True, force=True,
                    model=model)
     return list(res.motions.values())
@@ -386,11 +378,13 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
     from scipy.stats import wasserstein_distance
 
     from pets_usd.core.species.template import default_cat
+    from pets_usd.generate.goals import WanderConfig
     from pets_usd.generate.sampling import load_generator_model, model_id
     from pets_usd.generate.scene_query import SceneQuery
     from pets_usd.usd.asset import read_cat_asset, write_cat_asset
     from pets_usd.usd.scene import read_scene_geometry
 
+    wandering = wandering or WanderConfig()
     say = progress or (lambda _msg: None)
     paths = [Path(s) for s in stages]
     for s in paths:
@@ -442,7 +436,7 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
                         "clips": [r.to_dict() for r in records], "_records": records}
     info = {"stages": [str(p) for p in paths], "pet": str(pet) if pet else "template cat", "samples": samples,
             "seconds": seconds, "seed": seed, "starts": starts, "checkpoint": model_id(model), "leg_height_m": h, "model_fps": model_fps,
-            "wandering": dataclasses.asdict(wandering or _default_wandering()),
+            "wandering": dataclasses.asdict(wandering),
             "seam_period_model_frames": stride, "bootstrap": {"resamples": n_boot, "level": 0.95, "seed": seed},
             "definitions": {k: d for k, (d, _) in SCENE_SUMMARY.items()}}
     doc: dict[str, Any] = {"info": info}

@@ -82,9 +82,9 @@ def run(args) -> int:
     fps = checkpoint_fps(args.checkpoint)
     if fps:  # refused before the model and scene imports (generate() checks again with the scene's rate)
         check_request(args.samples, args.seconds, fps)
+    from pets_usd.cli.arguments import wandering
     from pets_usd.generate.sampling import GenerateConfig, generate
 
-    from pets_usd.cli.arguments import wandering
     cfg = GenerateConfig(samples=args.samples, seconds=args.seconds, seed=args.seed, checkpoint=args.checkpoint,
                          time=args.time, use_cache=not args.no_cache,
                          contact_cleanup=not args.no_contact_cleanup, asset_paths=args.asset_paths, wandering=wandering(args))
