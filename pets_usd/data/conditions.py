@@ -25,6 +25,7 @@ label there; ``goal_mask`` 0 means "no goal" (wander).
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -169,7 +170,9 @@ class _ScenePrep:
         self.columns = [np.ascontiguousarray(scene.faces[:, k]) for k in range(3)]
         self.xz = np.ascontiguousarray(scene.points[:, [0, 2]])
         self.blocks = derived_arrays(scene, f"crop-blocks-{_BLOCK}", _block_bounds)
-        self._scene = scene
+        # weak: this prep lives in the scene's memo, which ends with the scene; a strong reference
+        # would keep every scene alive (an augmented training window makes a new one per read)
+        self._scene = weakref.ref(scene)
         self._grid = None
 
     @staticmethod
@@ -187,7 +190,7 @@ class _ScenePrep:
         if self._grid is None:
             from pets_usd.usd.scene_cache import derived_arrays
 
-            self._grid = derived_arrays(self._scene, "face-grid-1", _nearest_face_grid)
+            self._grid = derived_arrays(self._scene(), "face-grid-1", _nearest_face_grid)
         return self._grid
 
     def crop(self, centre: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray | None]:

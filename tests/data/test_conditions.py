@@ -89,3 +89,26 @@ def test_surface_samples_draw_as_generator_choice_does():
     t = tri[pick]
     np.testing.assert_array_equal(got, t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0]))
     assert a.random() == b.random()
+
+
+def test_a_scene_is_freed_after_its_conditions():
+    """The per-scene precomputation lives as long as the scene, not longer: training's augmentation
+    moves the scene of every window it reads (a new SceneMesh each time), and a prep that held its scene
+    kept all of them (a 1280-clip corpus: 21.8 GB resident before the 2 x 7997 training reads were done,
+    0.85 GB with the prep's reference weak)."""
+    import gc
+    import weakref
+
+    from pets_usd.usd import scene_cache
+
+    dense = SCENES["dense"]
+    scene = SceneMesh(dense.points + 0.25, dense.faces.copy())  # a moved copy, as the augmentation makes
+    alive, before = weakref.ref(scene), len(scene_cache._MEMOS)
+    pose = np.eye(4)
+    pose[:3, 3] = [1.0, 0.0, 1.0]
+    for k in range(2):  # the second call reuses the scene's prep (and its face grid)
+        build_conditions(scene, pose, default_cat(), ConditionConfig(n_bg=256), np.random.default_rng(k))
+    del scene
+    gc.collect()
+    assert alive() is None
+    assert len(scene_cache._MEMOS) == before
