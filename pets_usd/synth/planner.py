@@ -10,7 +10,7 @@ and builds it with :class:`~pets_usd.synth.behaviours.ClipBuilder`.
 from __future__ import annotations
 
 import heapq
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -59,6 +59,16 @@ class PlannerConfig:
     hesitation: tuple[float, float] = (0.4, 1.0)
     hold: tuple[float, float] = (0.6, 1.8)
     set_off_ahead: float = 0.4
+
+    def __post_init__(self) -> None:
+        from pets_usd.core.config import check_at_least
+
+        for name in BEHAVIOUR_WEIGHTS:
+            check_at_least(f"w_{name}", getattr(self, f"w_{name}"), 0.0)
+
+
+#: The behaviours :class:`PlannerConfig` weighs (its ``w_<name>`` fields).
+BEHAVIOUR_WEIGHTS = tuple(f.name[2:] for f in fields(PlannerConfig) if f.name.startswith("w_"))
 
 
 class RoomPlanner:

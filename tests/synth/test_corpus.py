@@ -120,3 +120,24 @@ def test_written_clips_keep_the_cat_out_of_the_furniture(tiny):
         room = generate_room(np.random.default_rng([5, i]))  # the corpus's own draw for room i
         m = read_animation(tiny / "shots" / f"room_{i:04d}_clip_00.usda")
         assert penetration_depth(skin(cat, m), room.boxes()).max() <= 0.01
+
+
+def test_cli_behaviour_weights_reach_the_planner(tmp_path):
+    """--behaviour-weight sets PlannerConfig's weights: recorded in corpus.json, and they steer the draws
+    (with every weight 0 but sit's, the clip sits and does nothing else but the idle the planner ends on)."""
+    from pets_usd.synth.planner import BEHAVIOUR_WEIGHTS
+
+    out = tmp_path / "c"
+    zero = [a for name in BEHAVIOUR_WEIGHTS if name != "sit" for a in ("--behaviour-weight", f"{name}=0")]
+    r = _cli("synth", "-o", str(out), "--scenes", "1", "--clips-per-scene", "1", "--min-seconds", "3",
+             "--max-seconds", "3", "--no-assets", "--behaviour-weight", "sit=2", *zero)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "corpus.json").read_text())
+    planner = doc["config"]["clip"]["planner"]
+    assert planner["w_sit"] == 2.0 and planner["w_walk"] == 0.0
+    labels = doc["scenes"][0]["clips"][0]["labels"]
+    assert "sit" in labels and set(labels) <= {"sit", "idle"}, labels
+    for bad, says in (("sit=-1", "at least 0"), ("jump=3", "a behaviour of"), ("sit=x", "a number")):
+        r = _cli("synth", "-o", str(tmp_path / "bad"), "--scenes", "1", "--behaviour-weight", bad)
+        assert r.returncode == 2 and says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert not (tmp_path / "bad").exists()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 
 def add_parser(sub, name, help_text):
-    from pets_usd.cli.arguments import add_force
+    from pets_usd.cli.arguments import add_force, key_value
 
     p = sub.add_parser(
         name,
@@ -28,12 +28,37 @@ def add_parser(sub, name, help_text):
                    help="a real furniture mesh (.glb/.gltf/.obj/.ply) to place in some rooms; repeatable "
                    "(default: ../shared/data/rooms/SheenChair.glb where present)")
     p.add_argument("--no-assets", action="store_true", help="procedural furniture only")
+    p.add_argument("--behaviour-weight", action="append", default=[], type=key_value, metavar="NAME=W",
+                   help="how often the planner picks a behaviour, relative to the others; repeatable "
+                   f"(defaults: {_weight_defaults()})")
     add_force(p, "overwrite an existing corpus in the folder")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
 
 
-#: CorpusConfig / ClipConfig fields given by flags of other names.
+def _weight_defaults() -> str:
+    from pets_usd.synth.planner import BEHAVIOUR_WEIGHTS, PlannerConfig
+
+    return ", ".join(f"{name} {getattr(PlannerConfig, 'w_' + name):g}" for name in BEHAVIOUR_WEIGHTS)
+
+
+def _planner(pairs):
+    """The PlannerConfig of ``--behaviour-weight NAME=W`` pairs."""
+    from pets_usd.cli.arguments import cli_error
+    from pets_usd.synth.planner import BEHAVIOUR_WEIGHTS, PlannerConfig
+
+    weights = {}
+    for name, value in pairs:
+        if name not in BEHAVIOUR_WEIGHTS:
+            raise cli_error("--behaviour-weight", f"{name}={value}", "a behaviour of " + ", ".join(BEHAVIOUR_WEIGHTS))
+        try:
+            weights[f"w_{name}"] = float(value)
+        except ValueError:
+            raise cli_error("--behaviour-weight", f"{name}={value}", "a number after '='") from None
+    return PlannerConfig(**weights)
+
+
+#: CorpusConfig / ClipConfig fields given by flags of other names (PlannerConfig's weights: --behaviour-weight).
 FLAGS = {"seconds": "--min-seconds/--max-seconds"}
 
 
@@ -42,6 +67,7 @@ def run(args) -> int:
     from pets_usd.synth.clip import ClipConfig
     from pets_usd.synth.assets import default_asset_paths, load_asset
     from pets_usd.synth.corpus import CorpusConfig, build_corpus
+    from pets_usd.synth.planner import BEHAVIOUR_WEIGHTS
     from pets_usd.synth.rooms import RoomConfig
 
     if args.workers < 1:
@@ -51,9 +77,11 @@ def run(args) -> int:
     assets = () if args.no_assets else tuple(args.asset) if args.asset else default_asset_paths()
     for path in assets:
         load_asset(path)  # a bad asset is refused (naming the file) before any room is built
-    with flags_for(FLAGS):
+    weight_flags = {f"w_{name}": f"--behaviour-weight {name}" for name in BEHAVIOUR_WEIGHTS}
+    with flags_for({**FLAGS, **weight_flags}):
         config = CorpusConfig(args.scenes, args.clips_per_scene, args.seed, room=RoomConfig(assets=assets),
-                              clip=ClipConfig(fps=args.fps, seconds=(args.min_seconds, args.max_seconds)))
+                              clip=ClipConfig(fps=args.fps, seconds=(args.min_seconds, args.max_seconds),
+                                              planner=_planner(args.behaviour_weight)))
     manifest = build_corpus(args.output, config, workers=args.workers, force=args.force, progress=args.progress and not args.no_progress)
     n = sum(len(s["clips"]) for s in manifest["scenes"])
     print(f"wrote {args.output}: {len(manifest['scenes'])} rooms, {n} clips")
