@@ -66,7 +66,9 @@ class TrainConfig:
     # the rest; jumps are 166 of the 1909 training windows of the shipped corpus). Measured with 4
     # (session 6): the raw gait degraded in both trainings that used it (ModelConfig.goal_end_weight).
     # Session 11, 4 with settle_repeat 4 alone, seeds 0 and 1: goals with the behaviour 12 / 19 %
-    # (procedural), 10 / 10 % (bedroom), against the shipped recipe's 29 / 21 % and 14 / 6 %
+    # (procedural), 10 / 10 % (bedroom), against the shipped recipe's 29 / 21 % and 14 / 6 %.
+    # Session 12, 4 with settle_repeat 4 from step 4000 to 10000 on a corpus with 6x the jumps:
+    # 29 / 14 %, but the raw paws glide in 59 / 73 % of locomotion runs (shipped 3 / 0 %)
     jump_repeat: int = 1
     # each window that settles into a rest (ends in sit, lie or groom and starts in something
     # else) is read this many times per epoch: such transitions are 109 of the 1909 training
