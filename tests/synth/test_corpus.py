@@ -141,3 +141,11 @@ def test_cli_behaviour_weights_reach_the_planner(tmp_path):
         r = _cli("synth", "-o", str(tmp_path / "bad"), "--scenes", "1", "--behaviour-weight", bad)
         assert r.returncode == 2 and says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
         assert not (tmp_path / "bad").exists()
+
+
+def test_cli_help_gives_the_planners_weights():
+    """synth's help lists PlannerConfig's behaviour weights (written out so --help does not import torch)."""
+    from pets_usd.cli.commands.synth import WEIGHT_DEFAULTS
+    from pets_usd.synth.planner import BEHAVIOUR_WEIGHTS, PlannerConfig
+
+    assert WEIGHT_DEFAULTS == ", ".join(f"{n} {getattr(PlannerConfig, 'w_' + n):g}" for n in BEHAVIOUR_WEIGHTS)

@@ -30,16 +30,16 @@ def add_parser(sub, name, help_text):
     p.add_argument("--no-assets", action="store_true", help="procedural furniture only")
     p.add_argument("--behaviour-weight", action="append", default=[], type=key_value, metavar="NAME=W",
                    help="how often the planner picks a behaviour, relative to the others; repeatable "
-                   f"(defaults: {_weight_defaults()})")
+                   f"(defaults: {WEIGHT_DEFAULTS})")
     add_force(p, "overwrite an existing corpus in the folder")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
 
 
-def _weight_defaults() -> str:
-    from pets_usd.synth.planner import BEHAVIOUR_WEIGHTS, PlannerConfig
-
-    return ", ".join(f"{name} {getattr(PlannerConfig, 'w_' + name):g}" for name in BEHAVIOUR_WEIGHTS)
+#: PlannerConfig's behaviour weights as the help gives them, written out: the planner imports torch,
+#: which ``--help`` must not (tests/synth/test_corpus.py checks this against PlannerConfig).
+WEIGHT_DEFAULTS = ("walk 5, trot 2.5, gallop 1.2, stalk 1, edge 2, jump_up 6, jump_down 4, turn 0.3, idle 0.4, sit 0.5, "
+                   "lie 0.25, groom 0.3")
 
 
 def _planner(pairs):
