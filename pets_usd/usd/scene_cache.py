@@ -70,6 +70,8 @@ def scene_memo(scene: SceneMesh) -> dict:
 
     Builders put their results under their own names, e.g. ``scene_memo(scene).get("ray")``; the
     scene's points and faces must not be changed in place after anything is derived from them.
+    A value kept here must not hold the scene itself (hold a ``weakref``): the memo ends with the
+    scene, and a value that keeps the scene alive keeps both for the life of the process.
     """
     key = id(scene)
     memo = _MEMOS.get(key)

@@ -43,8 +43,8 @@ WEIGHT_DEFAULTS = ("walk 5, trot 2.5, gallop 1.2, stalk 1, edge 2, jump_up 6, ju
 
 
 def _planner(pairs):
-    """The PlannerConfig of ``--behaviour-weight NAME=W`` pairs."""
-    from pets_usd.cli.arguments import cli_error
+    """The PlannerConfig of ``--behaviour-weight NAME=W`` pairs (a bad one: a CLIError naming the flag)."""
+    from pets_usd.cli.arguments import cli_error, flags_for
     from pets_usd.synth.planner import BEHAVIOUR_WEIGHTS, PlannerConfig
 
     weights = {}
@@ -55,10 +55,11 @@ def _planner(pairs):
             weights[f"w_{name}"] = float(value)
         except ValueError:
             raise cli_error("--behaviour-weight", f"{name}={value}", "a number after '='") from None
-    return PlannerConfig(**weights)
+    with flags_for({f"w_{name}": f"--behaviour-weight {name}" for name in BEHAVIOUR_WEIGHTS}):
+        return PlannerConfig(**weights)
 
 
-#: CorpusConfig / ClipConfig fields given by flags of other names (PlannerConfig's weights: --behaviour-weight).
+#: CorpusConfig / ClipConfig fields given by flags of other names.
 FLAGS = {"seconds": "--min-seconds/--max-seconds"}
 
 
@@ -67,7 +68,6 @@ def run(args) -> int:
     from pets_usd.synth.clip import ClipConfig
     from pets_usd.synth.assets import default_asset_paths, load_asset
     from pets_usd.synth.corpus import CorpusConfig, build_corpus
-    from pets_usd.synth.planner import BEHAVIOUR_WEIGHTS
     from pets_usd.synth.rooms import RoomConfig
 
     if args.workers < 1:
@@ -77,11 +77,11 @@ def run(args) -> int:
     assets = () if args.no_assets else tuple(args.asset) if args.asset else default_asset_paths()
     for path in assets:
         load_asset(path)  # a bad asset is refused (naming the file) before any room is built
-    weight_flags = {f"w_{name}": f"--behaviour-weight {name}" for name in BEHAVIOUR_WEIGHTS}
-    with flags_for({**FLAGS, **weight_flags}):
+    planner = _planner(args.behaviour_weight)
+    with flags_for(FLAGS):
         config = CorpusConfig(args.scenes, args.clips_per_scene, args.seed, room=RoomConfig(assets=assets),
                               clip=ClipConfig(fps=args.fps, seconds=(args.min_seconds, args.max_seconds),
-                                              planner=_planner(args.behaviour_weight)))
+                                              planner=planner))
     manifest = build_corpus(args.output, config, workers=args.workers, force=args.force, progress=args.progress and not args.no_progress)
     n = sum(len(s["clips"]) for s in manifest["scenes"])
     print(f"wrote {args.output}: {len(manifest['scenes'])} rooms, {n} clips")
