@@ -200,6 +200,19 @@ def _single_threaded_inference(fn):
     return wrapper
 
 
+def _float64_copy(model):
+    """A float64 copy of ``model`` (its float32 weights exactly) for sampling.
+
+    In float32 the model's sums round differently on different CPUs (SIMD widths, BLAS kernels),
+    and chaining clips grows a last-bit difference into a different motion (samples/ made on
+    two CPU kinds differed by 0.17 rad in a joint); in float64 the difference stays far below
+    what a layer's float32 joint rotations keep.
+    """
+    import copy
+
+    return copy.deepcopy(model).double()
+
+
 @_single_threaded_inference
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
                    progress: bool = False, timings: dict | None = None, query=None, goals=None,
@@ -248,6 +261,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     from pets_usd.data.conditions import ConditionConfig, build_conditions, from_body_units
     from pets_usd.model.motion_model import relative_steps
 
+    model = _float64_copy(model)
     cfg = model.cfg
     steps = cfg.num_steps
     keep = chain_stride(cfg, stride)
@@ -270,10 +284,9 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         rng = np.random.default_rng([seed, s])
         gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
         pose, a0 = standing_start(template.skeleton, start)
-        roots, arts = [pose[None]], [a0[None].astype(np.float32).astype(np.float64)]
+        roots, arts = [pose[None]], [a0[None]]
         if source is not None:  # the model starts from the template's stance, the pet from its own
             a0 = standing_start(source, start)[1]
-        a0 = a0.astype(np.float32)
         a_prev = a0
         prefix = None
         for c in range(clips):
@@ -286,7 +299,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             cond = build_conditions(scene, pose, template, cond_cfg, rng, past=past, goal=goal, goal_label=label,
                                     goal_yaw=yaw)
             t1 = time.perf_counter()
-            inputs = {k: torch.from_numpy(np.asarray(cond[k], dtype=np.float32)) for k in keys}
+            inputs = {k: torch.from_numpy(np.asarray(cond[k], dtype=np.float64)) for k in keys}
             inputs["a0"] = torch.from_numpy(a0)
             if cfg.history_frames:
                 inputs["a_prev"] = torch.from_numpy(a_prev)
@@ -311,7 +324,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             roots.append(world[1:])
             arts.append(art[1:])
             pose = _orthonormal(world[-1])
-            a0, a_prev = a[0, -1].float().numpy(), a[0, -2].float().numpy()
+            a0, a_prev = a[0, -1].numpy(), a[0, -2].numpy()
             if bar:
                 bar.update(1)
         root = np.concatenate(roots)[:num_frames]

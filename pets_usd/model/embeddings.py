@@ -38,10 +38,11 @@ def time_embedding(num_frames: int, dim: int = 128) -> Tensor:
         >>> time_embedding(65, 128).shape
         torch.Size([65, 128])
     """
-    t = torch.arange(num_frames, dtype=torch.float32)[:, None]
-    i = torch.arange(dim // 2, dtype=torch.float32)[None]
+    # computed in float64 and rounded once, so the float32 table is the same on every CPU
+    t = torch.arange(num_frames, dtype=torch.float64)[:, None]
+    i = torch.arange(dim // 2, dtype=torch.float64)[None]
     freq = torch.exp(-math.log(1000.0) * i / (dim // 2))
-    return torch.cat([torch.sin(t * freq), torch.cos(t * freq)], dim=-1)
+    return torch.cat([torch.sin(t * freq), torch.cos(t * freq)], dim=-1).float()
 
 
 def mlp(in_dim: int, hidden: int, out_dim: int) -> nn.Sequential:

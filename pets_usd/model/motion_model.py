@@ -284,7 +284,7 @@ class MotionModel(nn.Module):
             (g [N, T+1, 4, 4] with g[:, 0] = g0, a [N, T+1, J, 3] with a[:, 0] = a0).
         """
         cfg = self.cfg
-        dev = self.dg_mean.device
+        dev, dtype = self.dg_mean.device, self.dg_mean.dtype
 
         def one(name: str, shape: tuple[int, ...], default: Tensor | None = None) -> Tensor:
             x = conditions.get(name)
@@ -292,7 +292,7 @@ class MotionModel(nn.Module):
                 if default is None:
                     raise KeyError(f"sample(): missing condition {name!r}")
                 x = default
-            x = torch.as_tensor(x, dtype=torch.float32, device=dev)
+            x = torch.as_tensor(x, dtype=dtype, device=dev)
             if x.dim() == len(shape):
                 x = x[None]
             return x.expand((num_samples,) + tuple(x.shape[1:]))
@@ -313,8 +313,9 @@ class MotionModel(nn.Module):
             if "goal_heading" in conditions:
                 batch["goal_heading"] = one("goal_heading", (2,))
         a_prev = one("a_prev", (cfg.num_joints, 3)) if "a_prev" in conditions else None
-        eps = torch.randn(num_samples, cfg.latent_trajectory, generator=generator).to(dev)
-        z_a = torch.randn(num_samples, cfg.latent_articulation, generator=generator).to(dev)
+        # drawn in float32 whatever the model's dtype, so a float64 copy draws the same latents
+        eps = torch.randn(num_samples, cfg.latent_trajectory, generator=generator).to(dev, dtype)
+        z_a = torch.randn(num_samples, cfg.latent_articulation, generator=generator).to(dev, dtype)
         cond = self.condition_code(batch, g0)
         mu_p, lv_p = self.trajectory.prior(cond)
         sd = (0.5 * lv_p).exp() * cfg.prior_temperature
