@@ -3,9 +3,11 @@
 The committed samples are exactly what the demo writes on its embedded defaults
 (:class:`pets_usd.cli.demo.DemoConfig`: sample room seed 7, the default cat, the shipped
 checkpoint, 3 samples x 6 s, seed 0), generated with one torch thread so the numbers do not
-depend on the machine's core count. ``tests/test_samples.py`` calls :func:`make_samples` with
+depend on the machine's core count; other CPUs' kernels move them (the sampler's model being
+float64) by less than ``CPU_SPREAD``. ``tests/test_samples.py`` calls :func:`make_samples` with
 ``render=False`` into a temporary folder and compares every layer with the committed one
-(``usd_assert_equal``), so after a change to generation, regenerate with::
+(``usd_assert_equal``, to within ``CPU_SPREAD``), so after a change to generation, regenerate
+with::
 
     make samples                      # = python scripts/make_samples.py samples
 
@@ -35,7 +37,7 @@ def make_samples(out_dir, render: bool = True, progress: bool = False) -> list[P
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # the same floats on any machine
+    torch.set_num_threads(1)  # the same floats whatever the core count
     try:
         with tempfile.TemporaryDirectory(prefix="pets-usd-samples-") as tmp:
             summary = run_demo(tmp, DemoConfig(render=render), force=True, progress=progress)
