@@ -52,3 +52,21 @@ def test_samples_are_what_the_code_generates_today(tmp_path, usd_assert_equal):
     module.make_samples(tmp_path, render=False)
     for name in module.LAYERS:
         usd_assert_equal(SAMPLES / name, tmp_path / name, atol=CPU_SPREAD, rtol=CPU_SPREAD)
+
+
+def test_samples_hold_on_other_kernels(tmp_path, usd_assert_equal):
+    """samples/ regenerated in a process that uses other float kernels than this machine's
+    native ones (torch's scalar kernels, MKL's compatibility path), as another CPU kind would,
+    stays within :data:`CPU_SPREAD` of the committed layers. Fails with float32 sampling even
+    when samples/ is regenerated on this machine: these kernels then move a joint by up to
+    0.69 rad."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, ATEN_CPU_CAPABILITY="default", MKL_CBWR="COMPATIBLE")
+    script = SAMPLES.parent / "scripts" / "make_samples.py"
+    subprocess.run([sys.executable, str(script), str(tmp_path), "--no-render"], env=env, check=True,
+                   capture_output=True)
+    for name in ("anim_shot_sample_0.usda", "anim_shot_sample_1.usda", "anim_shot_sample_2.usda"):
+        usd_assert_equal(SAMPLES / name, tmp_path / name, atol=CPU_SPREAD, rtol=CPU_SPREAD)
