@@ -338,10 +338,11 @@ def reference_records(corpus: str | os.PathLike, split: str, num_steps: int, mod
 
 
 def _generate_stage(stage: Path, pet: Path, model, samples: int, seconds: float, seed: int, cleanup: bool, work: Path,
-                    wandering):
+                    wandering, seam_easing: bool = True):
     from pets_usd.generate.sampling import GenerateConfig, generate
 
-    cfg = GenerateConfig(samples=samples, seconds=seconds, seed=seed, contact_cleanup=cleanup, wandering=wandering)
+    cfg = GenerateConfig(samples=samples, seconds=seconds, seed=seed, contact_cleanup=cleanup, wandering=wandering,
+                         seam_easing=seam_easing)
     res = generate(stage, pet, work / f"shot_{'clean' if cleanup else 'raw'}.usda", cfg, auto_start=True, force=True,
                    model=model)
     return list(res.motions.values())
@@ -350,7 +351,8 @@ def _generate_stage(stage: Path, pet: Path, model, samples: int, seconds: float,
 def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike | None = None, samples: int = 10,
                    seconds: float = 10.0, seed: int = 0, cleanup: bool = True, checkpoint: str | None = None,
                    reference: str | os.PathLike | None = None, reference_split: str = "val", n_boot: int = 2000,
-                   starts: int = 1, progress: Callable[[str], None] | None = None, wandering=None) -> dict[str, Any]:
+                   starts: int = 1, progress: Callable[[str], None] | None = None, wandering=None,
+                   seam_easing: bool = True) -> dict[str, Any]:
     """Run the generator on ``stages`` and measure its motions (raw, and cleaned unless ``cleanup`` is False).
 
     Args:
@@ -366,6 +368,7 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
             (APD is among the samples of one start).
         progress: called with a short line per finished step (None: silent).
         wandering: how the pet wanders (:class:`~pets_usd.generate.goals.WanderConfig`; None: its default).
+        seam_easing: :attr:`~pets_usd.generate.sampling.GenerateConfig.seam_easing`.
 
     Returns:
         A JSON-ready document: ``info``, ``raw`` (and ``cleaned``) with ``summary``, ``per_stage``
@@ -412,7 +415,8 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
                 query = SceneQuery(scene, template.skeleton.body_length, float(template.points[:, 1].max()))
                 for j in range(starts):
                     k_seed = seed + j
-                    motions = _generate_stage(stage, pet_path, model, samples, seconds, k_seed, clean, work, wandering)
+                    motions = _generate_stage(stage, pet_path, model, samples, seconds, k_seed, clean, work, wandering,
+                                              seam_easing)
                     rng = np.random.default_rng([k_seed, si, 29])
                     recs = []
                     for i, m in enumerate(motions):
@@ -437,7 +441,7 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
     info = {"stages": [str(p) for p in paths], "pet": str(pet) if pet else "template cat", "samples": samples,
             "seconds": seconds, "seed": seed, "starts": starts, "checkpoint": model_id(model), "leg_height_m": h, "model_fps": model_fps,
             "wandering": dataclasses.asdict(wandering),
-            "seam_period_model_frames": stride, "bootstrap": {"resamples": n_boot, "level": 0.95, "seed": seed},
+            "seam_period_model_frames": stride, "seam_easing": seam_easing, "bootstrap": {"resamples": n_boot, "level": 0.95, "seed": seed},
             "definitions": {k: d for k, (d, _) in SCENE_SUMMARY.items()}}
     doc: dict[str, Any] = {"info": info}
     if reference is not None:

@@ -52,6 +52,10 @@ class GenerateConfig:
             which the pet can walk over the most ground (:func:`_widest_start`); False: the first
             valid spot drawn, which in a scanned room can be a sliver of floor behind a wall.
         wandering: how a pet with no direction picks its goals and how long it rests at each.
+        seam_easing: each chained clip's first root steps ease from the steps the clip before it
+            had planned for the same frames (:func:`~pets_usd.model.motion_model.ease_from_steps`);
+            False: each clip's own steps from the seam on (the seams jump). A measurement switch:
+            which a checkpoint steps better with is its own (the checkpoint card, session 13).
     """
 
     samples: int = 3
@@ -65,6 +69,7 @@ class GenerateConfig:
     clip_stride: int | None = None
     widest_start: bool = True
     wandering: WanderConfig = WanderConfig()
+    seam_easing: bool = True
 
 
 @dataclass
@@ -524,7 +529,7 @@ def generate(
     timings["affordances"] = time.perf_counter() - t0
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
                              progress, timings, query if config.contact_cleanup else None, goals=plan.planner,
-                             stride=config.clip_stride)
+                             stride=config.clip_stride, ease_seams=config.seam_easing)
     motions = [resample(m, fps_scene) for m in motions]
 
     t0 = time.perf_counter()

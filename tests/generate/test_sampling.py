@@ -204,3 +204,23 @@ def test_of_the_latent_draws_the_clip_clear_of_furniture_is_chained():
     assert _fewest_paws_inside([walk, beside], arts, sk, sk, query, kept)[0] == 1
     assert _fewest_paws_inside([beside, walk], arts, sk, sk, query, kept)[0] == 0
     assert _fewest_paws_inside([beside, beside], arts, sk, sk, query, kept)[0] == 0
+
+
+def test_seam_easing_off_changes_only_what_follows_the_first_seam(workdir, tmp_path):
+    """GenerateConfig.seam_easing=False gives each chained clip its own first steps: the motion is
+    the eased one up to the first seam, and differs after it (the default, eased, is unchanged)."""
+    from pets_usd.generate.sampling import chain_stride
+    from pets_usd.model.checkpoint import load_model
+
+    room = make_room(tmp_path / "room.usda")
+    common = dict(samples=1, seconds=2.0, seed=2, checkpoint=str(workdir / "ckpt"), contact_cleanup=False)
+    eased = generate(room, workdir / "cat.usda", tmp_path / "a" / "shot.usda", GenerateConfig(**common), start="0,0,0")
+    again = generate(room, workdir / "cat.usda", tmp_path / "b" / "shot.usda",
+                     GenerateConfig(**common, seam_easing=True), start="0,0,0")
+    own = generate(room, workdir / "cat.usda", tmp_path / "c" / "shot.usda",
+                   GenerateConfig(**common, seam_easing=False), start="0,0,0")
+    assert eased.animations["sample_0"].read_bytes() == again.animations["sample_0"].read_bytes()
+    seam = chain_stride(load_model(workdir / "ckpt").cfg)  # model frames = scene frames here (30 fps)
+    a, b = eased.motions["sample_0"].root, own.motions["sample_0"].root
+    assert np.array_equal(a[: seam + 1], b[: seam + 1])
+    assert np.abs(a[seam + 1 :, :3, 3] - b[seam + 1 :, :3, 3]).max() > 1e-6

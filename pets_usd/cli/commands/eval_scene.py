@@ -25,6 +25,8 @@ def add_parser(sub, name, help_text):
                    "N samples each (default 1)")
     p.add_argument("--checkpoint", metavar="CKPT", help="checkpoint folder or .safetensors (default: the shipped one)")
     p.add_argument("--no-contact-cleanup", action="store_true", help="measure the raw model output only")
+    p.add_argument("--no-seam-easing", action="store_true",
+                   help="each chained clip's own root steps from the seam on, not eased from the clip before")
     add_wandering(p)
     p.add_argument("--reference", metavar="CORPUS", help="corpus folder whose ground-truth clips are measured for comparison")
     p.add_argument("--reference-split", default="val", choices=("val", "train", "all"),
@@ -63,7 +65,7 @@ def run(args) -> int:
     say = None if getattr(args, "quiet", False) else (lambda msg: print(msg, file=sys.stderr, flush=True))
     doc = evaluate_scene(args.stages, args.pet, args.samples, args.seconds, args.seed, not args.no_contact_cleanup,
                          args.checkpoint, args.reference, args.reference_split, args.bootstrap, args.starts,
-                         progress=say, wandering=wandering(args))
+                         progress=say, wandering=wandering(args), seam_easing=not args.no_seam_easing)
     write_json(doc, args.json_out, force=args.force)
     for key in ("raw", "cleaned", "reference"):
         if key in doc:
