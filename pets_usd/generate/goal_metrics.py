@@ -166,7 +166,8 @@ def directed_planner(affordances, node: int, behavior: str, clip_seconds: float,
     return GoalPlanner(affordances, [goal], clip_seconds, body_scale, seed, advance_seconds=advance_seconds, query=query)
 
 
-def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tuple[dict, list[GoalOutcome]]:
+def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_easing: bool = True
+                   ) -> tuple[dict, list[GoalOutcome]]:
     """Sample ``goals`` spots from ``scene``'s affordances, generate toward each from a seeded start, score.
 
     Args:
@@ -175,6 +176,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tu
         model: a loaded motion model.
         goals: how many goals.
         seed: draws the starts, goals, behaviours and the model's noise.
+        seam_easing: :attr:`~pets_usd.generate.sampling.GenerateConfig.seam_easing`.
 
     Returns:
         (:func:`summarize` of the outcomes, the outcomes).
@@ -218,7 +220,8 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0) -> tu
         seconds = max(3 * clip_s, length / (0.75 * sk.body_scale) + 2 * clip_s)
         seconds += 2 * advance_s if behavior in ARRIVAL_BEHAVIOURS else 0.0
         frames = int(round(seconds * model.cfg.fps)) + 1
-        motion = sample_motions(model, mesh, template, start, frames, 1, seed + k, query=query, goals=planner)[0]
+        motion = sample_motions(model, mesh, template, start, frames, 1, seed + k, query=query, goals=planner,
+                                ease_seams=seam_easing)[0]
         outcomes.append(score_goal(motion, aff.nodes[node], behavior, length, sk, query))
     return summarize(outcomes), outcomes
 
