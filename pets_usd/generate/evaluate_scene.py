@@ -441,7 +441,8 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
     info = {"stages": [str(p) for p in paths], "pet": str(pet) if pet else "template cat", "samples": samples,
             "seconds": seconds, "seed": seed, "starts": starts, "checkpoint": model_id(model), "leg_height_m": h, "model_fps": model_fps,
             "wandering": dataclasses.asdict(wandering),
-            "seam_period_model_frames": stride, "seam_easing": seam_easing, "bootstrap": {"resamples": n_boot, "level": 0.95, "seed": seed},
+            "seam_period_model_frames": stride, "seam_easing": seam_easing,
+            "bootstrap": {"resamples": n_boot, "level": 0.95, "seed": seed},
             "definitions": {k: d for k, (d, _) in SCENE_SUMMARY.items()}}
     doc: dict[str, Any] = {"info": info}
     if reference is not None:
