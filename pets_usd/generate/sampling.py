@@ -313,15 +313,15 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             g, a = model.sample(inputs, draws, gen, prefix_steps=prefix if ease_seams else None)
             timings["sampling"] += t1 - t0
             timings["model"] += time.perf_counter() - t1
-            decoded = cond["start_frame"] @ from_body_units(g.double().numpy(), cond["body_scale"])  # [K, T+1, 4, 4] world
+            decoded = cond["start_frame"] @ from_body_units(g.numpy(), cond["body_scale"])  # [K, T+1, 4, 4] world
             worlds = [np.stack([_orthonormal(m) for m in dk[: keep + 1]]) for dk in decoded]
             kept = functools.partial(_kept_clip, template.skeleton, source, query, cfg.fps)
             if draws == 1:
-                pick, (world, art, _) = 0, kept(worlds[0], a[0, : keep + 1].double().numpy())
+                pick, (world, art, _) = 0, kept(worlds[0], a[0, : keep + 1].numpy())
             else:
                 # where each draw's whole clip ends, against the goal it was given
                 miss = None if goal is None else np.linalg.norm(decoded[:, -1, :3, 3] - np.asarray(goal, float), axis=1)
-                pick, (world, art) = _fewest_paws_inside(worlds, a[:, : keep + 1].double().numpy(), model_skeleton,
+                pick, (world, art) = _fewest_paws_inside(worlds, a[:, : keep + 1].numpy(), model_skeleton,
                                                          template.skeleton, query, kept, miss)
             g, a = g[pick : pick + 1], a[pick : pick + 1]
             prefix = relative_steps(g[:, keep:])[0]  # what this clip planned past the seam
