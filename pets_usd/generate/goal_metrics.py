@@ -23,15 +23,20 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from pets_usd.core.kinematics.legs import STAND_CROUCH
+from pets_usd.core.kinematics.legs import LIE_LOWERING, STAND_CROUCH
 from pets_usd.core.motion import Motion
 
 __all__ = ["GoalOutcome", "behaviour_at_end", "directed_planner", "evaluate_goals", "score_goal", "summarize"]
 
 REACH_TOL = 0.15  # metres for a 0.45 m cat
 LAND_TOL = 0.03
-SIT_PITCH = 0.25  # radians of nose-up body pitch that read as sitting
-LIE_DROP = 0.06  # metres (x body scale) the root sits lower than standing when lying
+# A rest is read from the root as the posture it is nearer to: standing, or the template's full sit
+# (nose-up pitch, :meth:`pets_usd.synth.behaviours.CatRig.sit_pitch`, 0.287 rad) or lie
+# (:data:`~pets_usd.core.kinematics.legs.LIE_LOWERING` below the standing crouch). Thresholds nearer
+# the full postures (0.25 rad, 0.06 m until session 14) read a fifth of the corpus's own sits and
+# lies as standing: the half-way ramps in and out, which the labels count as the rest.
+SIT_PITCH = 0.5 * 0.287  # radians of nose-up body pitch that read as sitting
+LIE_DROP = 0.5 * LIE_LOWERING  # metres (x body scale) the root sits lower than standing when lying
 
 
 @dataclass(frozen=True)

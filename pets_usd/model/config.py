@@ -92,6 +92,9 @@ class ModelConfig:
     # from standing pitches 0.20 rad (shipped 0.03), still under goal_metrics' 0.25; goals with the
     # behaviour 13 / 21 % (procedural), 12 / 8 % (bedroom), the shipped recipe 29 / 21 % and 14 / 6 %
     tilt_weight: float = 0.0
+    # which windows the tilt term counts: "all", or "rests" (only windows with a sit, lie or groom
+    # frame, where the pitch and the lowering are the behaviour; the walks keep the step-wise L1 alone)
+    tilt_scope: str = "all"
     # sampling only (generation and evaluation; training's prior draws stay at 1): the learnt
     # prior's standard deviation is multiplied by this. At 1 the samples are far narrower than the
     # data: on held-out windows the ground truth lies 13.7 cm from the samples on average (mean
@@ -210,6 +213,8 @@ class ModelConfig:
             raise ValueError("heading_scale_rad must be positive, heading_weight and tilt_weight >= 0")
         if not 0.0 < self.prior_temperature <= 4.0:
             raise ValueError(f"prior_temperature must be in (0, 4], got {self.prior_temperature}")
+        if self.tilt_scope not in ("all", "rests"):
+            raise ValueError(f"tilt_scope must be 'all' or 'rests', got {self.tilt_scope!r}")
         if self.goal_end_scope not in ("all", "jumps"):
             raise ValueError(f"goal_end_scope must be 'all' or 'jumps', got {self.goal_end_scope!r}")
         if self.cdd_prior_weight < 0 or self.goal_end_weight < 0:

@@ -181,7 +181,7 @@ class MotionModel(nn.Module):
             loss_g = loss_g + cfg.heading_weight * heading
         tilt = tilt_error(g_pred[:, 1:], g[:, 1:]) / cfg.heading_scale_rad
         if cfg.tilt_weight > 0:
-            loss_g = loss_g + cfg.tilt_weight * tilt
+            loss_g = loss_g + cfg.tilt_weight * tilt * self._tilt_scope(batch, tilt)
         cdd = cdd_prior = goal_end = torch.zeros(B, device=g.device)
         g_prior = None
         if (cfg.use_cdd and cfg.cdd_prior_weight > 0) or cfg.goal_end_weight > 0:
@@ -244,6 +244,17 @@ class MotionModel(nn.Module):
             "g_pred": g_pred,
             "a_pred": a_pred,
         }
+
+    def _tilt_scope(self, batch: Mapping[str, Tensor], like: Tensor) -> Tensor | float:
+        """1 for the windows the tilt term counts (``cfg.tilt_scope``), else 0: [B] or 1.0."""
+        if self.cfg.tilt_scope == "all":
+            return 1.0
+        if "labels" not in batch:
+            return torch.zeros_like(like)
+        from pets_usd.core.motion import BEHAVIOURS
+
+        rest = torch.tensor([BEHAVIOURS.index(b) for b in ("sit", "lie", "groom")], device=like.device)
+        return torch.isin(batch["labels"], rest).any(dim=1).to(like.dtype)
 
     # ---- inference ----------------------------------------------------------------------------
     def decode_articulation(self, g: Tensor, a0: Tensor, z_a: Tensor, a_prev: Tensor | None = None) -> Tensor:

@@ -32,7 +32,7 @@ import torch
 
 from pets_usd.core.errors import InputError, OutputExistsError, PetsError
 from pets_usd.core.io import atomic_write_text
-from pets_usd.model.checkpoint import read_tensors, save_model, write_tensors
+from pets_usd.model.checkpoint import load_model, read_tensors, save_model, write_tensors
 from pets_usd.model.config import ModelConfig
 from pets_usd.model.motion_model import MotionModel
 
@@ -75,6 +75,12 @@ class TrainConfig:
     # windows, and they are what a goal with an arrival behaviour asks for. Session 7, with
     # ModelConfig.tilt_weight 1.0 and 3: goals reached 13 % (tilt alone 29 %, shipped 60 %)
     settle_repeat: int = 1
+    # a checkpoint folder whose weights and data statistics the run starts from (fine-tuning; its
+    # architecture must match the model config); empty: fresh weights
+    init_from: str = ""
+    # which weights the optimiser moves: "all", or "trajectory" (the articulation VAE kept as it is,
+    # e.g. when fine-tuning the trajectory on behaviours its articulation already steps on)
+    train_parts: str = "all"
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -88,6 +94,8 @@ class TrainConfig:
         cfg = cls(**d)
         if cfg.steps < 0 or cfg.batch_size < 1 or cfg.lr <= 0 or cfg.jump_repeat < 1 or cfg.settle_repeat < 1:
             raise ValueError("steps >= 0, batch_size >= 1, lr > 0, jump_repeat >= 1 and settle_repeat >= 1 are required")
+        if cfg.train_parts not in ("all", "trajectory"):
+            raise ValueError(f"train_parts must be 'all' or 'trajectory', got {cfg.train_parts!r}")
         return cfg
 
 
@@ -288,6 +296,15 @@ def _load_state(run_dir: Path, model: MotionModel, opt: torch.optim.Optimizer) -
 
 
 @torch.no_grad()
+def _init_weights(model: MotionModel, checkpoint: str) -> None:
+    """Start from a checkpoint's weights and statistics (the normalisation its weights were trained with)."""
+    source = load_model(checkpoint)
+    try:
+        model.load_state_dict(source.state_dict())
+    except RuntimeError as err:
+        raise InputError(checkpoint, f"its architecture does not match the model config ({str(err).splitlines()[0]})") from None
+
+
 def validate(model: MotionModel, data: Mapping[str, torch.Tensor], chunk: int = 16) -> dict[str, float]:
     """Mean loss terms over a stacked split (posterior means, no augmentation)."""
     n = next(iter(data.values())).shape[0]
@@ -386,7 +403,11 @@ def train(
 
     model = MotionModel(model_cfg)
     model.set_statistics(data["dg"] if "dg" in data else _dg(data["g"]), data["a"])
-    opt = torch.optim.Adam(model.parameters(), lr=train_cfg.lr)
+    if train_cfg.init_from and not resume:
+        _init_weights(model, train_cfg.init_from)
+    if train_cfg.train_parts == "trajectory":
+        model.articulation.requires_grad_(False)
+    opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=train_cfg.lr)
     start, history = 0, []
     if resume:
         start, history = _load_state(run_dir, model, opt)

@@ -24,7 +24,7 @@ import numpy as np
 
 from pets_usd.core.geometry.rotations import axis_angle_to_matrix, yaw_matrix
 from pets_usd.synth.gait import TURN, WALK, Gait, ground_to_world, smootherstep, step_feet  # WALK: doctest
-from pets_usd.core.kinematics.legs import STAND_CROUCH, leg_chains, solve_legs
+from pets_usd.core.kinematics.legs import LIE_LOWERING, STAND_CROUCH, leg_chains, solve_legs
 from pets_usd.core.physics import GRAVITY as G
 
 WALK_TWIST = 1.3  # radians a cat turns into a path while setting off (more: it turns in place first)
@@ -364,7 +364,7 @@ class ClipBuilder:
         n = n_in + n_hold + n_out
         i = np.arange(n)
         w = np.minimum(_smooth(i / n_in), _smooth((n - 1 - i) / n_out))
-        dy = -STAND_CROUCH - 0.085 * w
+        dy = -STAND_CROUCH - LIE_LOWERING * w
         spine = self._spine(n, "lie", head_pitch=0.1 * w, tail_up=0.1)
         feet = np.repeat(self.state.feet[None], n, 0)
         self._append(self._static(n, "lie", dy, spine=spine, feet=feet))

@@ -234,6 +234,41 @@ def test_goal_scorer_on_scripted_motions(tmp_path):
     assert REACH_TOL * sk.body_scale == pytest.approx(0.15 * sk.body_length / 0.45)
 
 
+def test_rests_read_as_the_posture_they_are_nearer_to(tmp_path):
+    """The synth library's sit and lie read as the rest from three quarters into their ramp in (the
+    labels count the whole ramp as the rest), as standing a quarter in; the thresholds are half the
+    template's full postures."""
+    from pets_usd.core.easing import smoothstep
+    from pets_usd.core.motion import Motion
+    from pets_usd.generate.goal_metrics import SIT_PITCH, behaviour_at_end
+    from pets_usd.synth.behaviours import CatRig, ClipBuilder
+    from pets_usd.synth.furniture import Surface
+
+    _, query, _ = _affordances(furnished_stage(tmp_path / "room.usda"))
+    cat = default_cat()
+    sk = cat.skeleton
+    rig = CatRig(sk, template=cat)
+    assert SIT_PITCH == pytest.approx(0.5 * rig.sit_pitch(), abs=0.005)
+    assert smoothstep(np.array(0.75)) * rig.sit_pitch() < 0.25  # the threshold before session 14 read it as standing
+    floor = Surface("floor", 0.0, (-3, -3), (3, 3), "floor")
+    window = 15  # behaviour_at_end's 0.5 s at 30 fps
+    for rest, ramp in (("sit", 18), ("lie", 24)):  # the ramps in: 0.6 s and 0.8 s
+        b = ClipBuilder(rig, np.random.default_rng(0), floor, np.array([0.0, -1.0]), 0.0)
+        b.idle(1.0)
+        getattr(b, rest)(1.0)
+        m = b.to_motion()
+        first = m.labels.index(rest)
+
+        def read(frame: int) -> str:  # the posture whose 0.5 s window is centred on ``frame``
+            end = frame + window // 2 + 1
+            return behaviour_at_end(Motion(m.fps, m.root[:end], m.so3[:end]), sk, query)
+
+        assert read(first - window) == "idle"
+        assert read(first + ramp // 4) == "idle"
+        assert read(first + 3 * ramp // 4) == rest
+        assert read(first + ramp + 10) == rest
+
+
 def test_wandering_waypoints_keep_clear_of_furniture(tmp_path):
     """With the scene's query, a walking waypoint is pulled back along the route until the straight walk
     to it meets no furniture (the model heads straight for its goal); without it, it lies one clip of

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from pets_usd.core.errors import OutputExistsError
+from pets_usd.core.errors import InputError, OutputExistsError
 from pets_usd.model import load_model
 from pets_usd.model.train import TrainConfig, epoch_order, global_batch, split_indices, train
 from tests.model.conftest import synthetic_clip, tiny_config
@@ -204,3 +204,33 @@ def test_windows_that_settle_into_a_rest_are_read_settle_repeat_times():
     order = epoch_order(jump, 2, labels, 3)
     assert [order.count(i) for i in range(4)] == [1, 3, 1, 3]
     assert epoch_order(jump, 2, labels, 1) == [0, 1, 2, 3, 3]
+
+
+def test_init_from_starts_at_the_checkpoints_weights_and_statistics(tmp_path):
+    clips = [synthetic_clip(i) for i in range(6)]
+    cfg = tiny_config()
+    first = train(tmp_path / "first", clips, clips[:2], cfg, TrainConfig(steps=3, batch_size=4, seed=1))
+    start = _weights(first.run_dir)
+    # zero steps from the checkpoint: the weights and the normalisation are the checkpoint's, not the data's
+    other = [synthetic_clip(i + 20) for i in range(6)]
+    zero = train(tmp_path / "zero", other, other[:2], cfg, TrainConfig(steps=0, batch_size=4, init_from=str(first.run_dir)))
+    again = _weights(zero.run_dir)
+    assert all(torch.equal(start[k], again[k]) for k in start)
+    fresh = _weights(train(tmp_path / "fresh", other, other[:2], cfg, TrainConfig(steps=0, batch_size=4)).run_dir)
+    assert not torch.equal(fresh["dg_std"], start["dg_std"])
+    with pytest.raises(InputError, match="architecture"):
+        train(tmp_path / "wide", clips, clips[:2], tiny_config(hidden=48), TrainConfig(steps=1, batch_size=4, init_from=str(first.run_dir)))
+
+
+def test_train_parts_trajectory_keeps_the_articulation_as_it_is(tmp_path):
+    clips = [synthetic_clip(i) for i in range(6)]
+    cfg = tiny_config()
+    first = train(tmp_path / "first", clips, clips[:2], cfg, TrainConfig(steps=2, batch_size=4, seed=1))
+    start = _weights(first.run_dir)
+    tc = TrainConfig(steps=3, batch_size=4, init_from=str(first.run_dir), train_parts="trajectory")
+    after = _weights(train(tmp_path / "traj", clips, clips[:2], cfg, tc).run_dir)
+    moved = {k for k in start if not torch.equal(start[k], after[k])}
+    assert moved and all(k.startswith("trajectory.") for k in moved)
+    assert any(k.startswith("articulation.") for k in start)
+    with pytest.raises(ValueError, match="train_parts"):
+        TrainConfig.from_dict({"train_parts": "legs"})

@@ -44,6 +44,8 @@ from pets_usd.core.kinematics.skinning import forward_kinematics
 # Metres the template cat's body is lowered while standing (legs slightly bent). Other bodies
 # stand at the template's leg extension (:func:`standing_pose`), which scales it by their legs.
 STAND_CROUCH = 0.025
+# Metres the template cat's body is lowered below that when lying (a loaf, legs folded).
+LIE_LOWERING = 0.085
 # Order of the four legs everywhere: left fore, right fore, left hind, right hind.
 LEG_NAMES = ("LF", "RF", "LH", "RH")
 _CHAINS = {
