@@ -95,6 +95,10 @@ class ModelConfig:
     # which windows the tilt term counts: "all", or "rests" (only windows with a sit, lie or groom
     # frame, where the pitch and the lowering are the behaviour; the walks keep the step-wise L1 alone)
     tilt_scope: str = "all"
+    # L1 on the root's height (/ path_scale_m) in windows with a sit, lie or groom frame: the path
+    # term's height is one coordinate of three, averaged over every frame, and it left a lie's
+    # lowering unreconstructed (posterior 0.012 of the data's 0.041 m, session 14)
+    rest_height_weight: float = 0.0
     # sampling only (generation and evaluation; training's prior draws stay at 1): the learnt
     # prior's standard deviation is multiplied by this. At 1 the samples are far narrower than the
     # data: on held-out windows the ground truth lies 13.7 cm from the samples on average (mean
@@ -213,6 +217,8 @@ class ModelConfig:
             raise ValueError("heading_scale_rad must be positive, heading_weight and tilt_weight >= 0")
         if not 0.0 < self.prior_temperature <= 4.0:
             raise ValueError(f"prior_temperature must be in (0, 4], got {self.prior_temperature}")
+        if self.rest_height_weight < 0:
+            raise ValueError("rest_height_weight must be >= 0")
         if self.tilt_scope not in ("all", "rests"):
             raise ValueError(f"tilt_scope must be 'all' or 'rests', got {self.tilt_scope!r}")
         if self.goal_end_scope not in ("all", "jumps"):

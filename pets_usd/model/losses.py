@@ -73,6 +73,17 @@ def tilt_error(g_pred: Tensor, g: Tensor) -> Tensor:
     return diff.flatten(1).mean(dim=1)
 
 
+def height_error(g_pred: Tensor, g: Tensor) -> Tensor:
+    """Mean |root height difference| of root poses [B, T, 4, 4] -> [B] (a lie lowers the body).
+
+    Example:
+        >>> g = torch.eye(4).repeat(1, 4, 1, 1); low = g.clone(); low[:, 2:, 1, 3] = -0.08
+        >>> round(float(height_error(low, g)[0]), 4)
+        0.04
+    """
+    return (g_pred[..., 1, 3] - g[..., 1, 3]).abs().flatten(1).mean(dim=1)
+
+
 def goal_end_error(g_pred: Tensor, g: Tensor, scale_m: float, scale_rad: float) -> Tensor:
     """How far the last pose of g_pred misses the last pose of g (the hindsight goal): position
     L1 / ``scale_m`` + heading difference / ``scale_rad``, root poses [B, T, 4, 4] -> [B].

@@ -11,7 +11,8 @@ from pets_usd.core.easing import smoothstep
 from pets_usd.core.geometry.se3 import invert_rigid, rigid_from_9d, rigid_to_9d
 from pets_usd.model.articulation_vae import ArticulationVAE
 from pets_usd.model.config import ModelConfig
-from pets_usd.model.losses import floating_loss, goal_end_error, heading_error, kl_normal_normal, l1, paw_losses, tilt_error
+from pets_usd.model.losses import (floating_loss, goal_end_error, heading_error, height_error, kl_normal_normal, l1, paw_losses,
+                                   tilt_error)
 from pets_usd.model.trajectory_vae import TrajectoryVAE
 
 IDENTITY_9D = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
@@ -157,7 +158,7 @@ class MotionModel(nn.Module):
 
         Returns:
             dict with "loss" (scalar) and per-term batch means ("recon_dg", "path", "kl_g", "cdd",
-            "cdd_prior", "goal_end", "recon_a", "kl_a", "heading", "tilt"; the two floating terms in ``cfg.cdd_unit_m``), plus
+            "cdd_prior", "goal_end", "recon_a", "kl_a", "heading", "tilt", "height"; the two floating terms in ``cfg.cdd_unit_m``), plus
             "g_pred" [B, T+1, 4, 4] and "a_pred" [B, T+1, J, 3].
         """
         cfg = self.cfg
@@ -181,7 +182,10 @@ class MotionModel(nn.Module):
             loss_g = loss_g + cfg.heading_weight * heading
         tilt = tilt_error(g_pred[:, 1:], g[:, 1:]) / cfg.heading_scale_rad
         if cfg.tilt_weight > 0:
-            loss_g = loss_g + cfg.tilt_weight * tilt * self._tilt_scope(batch, tilt)
+            loss_g = loss_g + cfg.tilt_weight * tilt * (1.0 if cfg.tilt_scope == "all" else self._rests(batch, tilt))
+        height = height_error(g_pred[:, 1:], g[:, 1:]) / cfg.path_scale_m
+        if cfg.rest_height_weight > 0:
+            loss_g = loss_g + cfg.rest_height_weight * height * self._rests(batch, height)
         cdd = cdd_prior = goal_end = torch.zeros(B, device=g.device)
         g_prior = None
         if (cfg.use_cdd and cfg.cdd_prior_weight > 0) or cfg.goal_end_weight > 0:
@@ -233,6 +237,7 @@ class MotionModel(nn.Module):
             "path": path.mean(),
             "heading": heading.mean(),
             "tilt": tilt.mean(),
+            "height": height.mean(),
             "kl_g": kl_g.mean(),
             "cdd": cdd.mean(),
             "cdd_prior": cdd_prior.mean(),
@@ -245,10 +250,9 @@ class MotionModel(nn.Module):
             "a_pred": a_pred,
         }
 
-    def _tilt_scope(self, batch: Mapping[str, Tensor], like: Tensor) -> Tensor | float:
-        """1 for the windows the tilt term counts (``cfg.tilt_scope``), else 0: [B] or 1.0."""
-        if self.cfg.tilt_scope == "all":
-            return 1.0
+    @staticmethod
+    def _rests(batch: Mapping[str, Tensor], like: Tensor) -> Tensor:
+        """[B]: 1 for the windows with a sit, lie or groom frame (``batch["labels"]``), else 0."""
         if "labels" not in batch:
             return torch.zeros_like(like)
         from pets_usd.core.motion import BEHAVIOURS

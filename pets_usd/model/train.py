@@ -39,7 +39,7 @@ from pets_usd.model.motion_model import MotionModel
 log = logging.getLogger(__name__)
 
 BATCH_KEYS = ("p_bg", "p_limb", "d_fg", "g", "dg", "a", "jump", "labels", "goal", "goal_mask", "goal_label", "goal_heading", "a_prev", "hist", "rest")
-LOSS_KEYS = ("loss", "recon_dg", "path", "heading", "tilt", "kl_g", "cdd", "cdd_prior", "goal_end", "recon_a", "kl_a", "paw", "skate")
+LOSS_KEYS = ("loss", "recon_dg", "path", "heading", "tilt", "height", "kl_g", "cdd", "cdd_prior", "goal_end", "recon_a", "kl_a", "paw", "skate")
 
 
 @dataclass

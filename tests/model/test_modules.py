@@ -224,13 +224,15 @@ def test_tilt_term_sees_a_pitch_the_heading_term_does_not():
     assert torch.allclose(out["loss"] - out_off["loss"], out["tilt"], atol=1e-5)
 
 
-def test_tilt_scope_rests_counts_only_windows_with_a_rest():
+@pytest.mark.parametrize("term, weights", [("tilt", {"tilt_weight": 1.0, "tilt_scope": "rests"}),
+                                           ("height", {"rest_height_weight": 1.0})])
+def test_rest_terms_count_only_windows_with_a_rest(term, weights):
     from pets_usd.core.motion import BEHAVIOURS
 
     b = stack([synthetic_clip(i) for i in range(3)])
     b["labels"][1, 10:] = BEHAVIOURS.index("sit")
     torch.manual_seed(0)
-    m = MotionModel(tiny_config(tilt_weight=1.0, tilt_scope="rests"))
+    m = MotionModel(tiny_config(**weights))
     m.set_statistics(b["dg"], b["a"])
     off = MotionModel(tiny_config())
     off.load_state_dict(m.state_dict())
@@ -238,9 +240,9 @@ def test_tilt_scope_rests_counts_only_windows_with_a_rest():
     for k in range(3):
         one = {key: v[k:k + 1] for key, v in b.items()}
         per_clip.append(float(m(one)["loss"] - off(one)["loss"]))
-        assert m(one)["tilt"] > 0  # reported for every clip, counted only where there is a rest
+        assert m(one)[term] > 0  # reported for every clip, counted only where there is a rest
     assert per_clip[0] == pytest.approx(0, abs=1e-6) and per_clip[2] == pytest.approx(0, abs=1e-6)
-    assert per_clip[1] == pytest.approx(float(m({key: v[1:2] for key, v in b.items()})["tilt"]), rel=1e-4)
+    assert per_clip[1] == pytest.approx(float(m({key: v[1:2] for key, v in b.items()})[term]), rel=1e-4)
     with pytest.raises(ValueError, match="tilt_scope"):
         tiny_config(tilt_scope="sits").check()
 
