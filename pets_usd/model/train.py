@@ -78,8 +78,8 @@ class TrainConfig:
     # a checkpoint folder whose weights and data statistics the run starts from (fine-tuning; its
     # architecture must match the model config); empty: fresh weights
     init_from: str = ""
-    # which weights the optimiser moves: "all", or "trajectory" (the articulation VAE kept as it is,
-    # e.g. when fine-tuning the trajectory on behaviours its articulation already steps on)
+    # which weights the optimiser moves: "all", "trajectory" (the articulation VAE kept as it is) or
+    # "articulation" (the trajectory VAE kept: the articulation re-learns on what it now decodes)
     train_parts: str = "all"
 
     def to_dict(self) -> dict[str, Any]:
@@ -94,8 +94,8 @@ class TrainConfig:
         cfg = cls(**d)
         if cfg.steps < 0 or cfg.batch_size < 1 or cfg.lr <= 0 or cfg.jump_repeat < 1 or cfg.settle_repeat < 1:
             raise ValueError("steps >= 0, batch_size >= 1, lr > 0, jump_repeat >= 1 and settle_repeat >= 1 are required")
-        if cfg.train_parts not in ("all", "trajectory"):
-            raise ValueError(f"train_parts must be 'all' or 'trajectory', got {cfg.train_parts!r}")
+        if cfg.train_parts not in ("all", "trajectory", "articulation"):
+            raise ValueError(f"train_parts must be 'all', 'trajectory' or 'articulation', got {cfg.train_parts!r}")
         return cfg
 
 
@@ -405,8 +405,8 @@ def train(
     model.set_statistics(data["dg"] if "dg" in data else _dg(data["g"]), data["a"])
     if train_cfg.init_from and not resume:
         _init_weights(model, train_cfg.init_from)
-    if train_cfg.train_parts == "trajectory":
-        model.articulation.requires_grad_(False)
+    if train_cfg.train_parts != "all":
+        (model.articulation if train_cfg.train_parts == "trajectory" else model.trajectory).requires_grad_(False)
     opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=train_cfg.lr)
     start, history = 0, []
     if resume:

@@ -222,15 +222,16 @@ def test_init_from_starts_at_the_checkpoints_weights_and_statistics(tmp_path):
         train(tmp_path / "wide", clips, clips[:2], tiny_config(hidden=48), TrainConfig(steps=1, batch_size=4, init_from=str(first.run_dir)))
 
 
-def test_train_parts_trajectory_keeps_the_articulation_as_it_is(tmp_path):
+@pytest.mark.parametrize("part, kept", [("trajectory", "articulation"), ("articulation", "trajectory")])
+def test_train_parts_moves_only_that_part(tmp_path, part, kept):
     clips = [synthetic_clip(i) for i in range(6)]
     cfg = tiny_config()
     first = train(tmp_path / "first", clips, clips[:2], cfg, TrainConfig(steps=2, batch_size=4, seed=1))
     start = _weights(first.run_dir)
-    tc = TrainConfig(steps=3, batch_size=4, init_from=str(first.run_dir), train_parts="trajectory")
-    after = _weights(train(tmp_path / "traj", clips, clips[:2], cfg, tc).run_dir)
+    tc = TrainConfig(steps=3, batch_size=4, init_from=str(first.run_dir), train_parts=part)
+    after = _weights(train(tmp_path / part, clips, clips[:2], cfg, tc).run_dir)
     moved = {k for k in start if not torch.equal(start[k], after[k])}
-    assert moved and all(k.startswith("trajectory.") for k in moved)
-    assert any(k.startswith("articulation.") for k in start)
+    assert moved and all(k.startswith(part + ".") for k in moved)
+    assert any(k.startswith(kept + ".") for k in start)
     with pytest.raises(ValueError, match="train_parts"):
         TrainConfig.from_dict({"train_parts": "legs"})
