@@ -26,7 +26,7 @@ import numpy as np
 from pets_usd.core.kinematics.legs import LIE_LOWERING, STAND_CROUCH
 from pets_usd.core.motion import Motion
 
-__all__ = ["GoalOutcome", "behaviour_at_end", "behaviour_of_root", "directed_planner", "evaluate_goals", "score_goal", "summarize"]
+__all__ = ["GoalOutcome", "behaviour_at_end", "directed_planner", "evaluate_goals", "score_goal", "summarize"]
 
 REACH_TOL = 0.15  # metres for a 0.45 m cat
 LAND_TOL = 0.03
@@ -60,21 +60,15 @@ def _support(query, xyz: np.ndarray, search: float) -> np.ndarray:
 
 
 def behaviour_at_end(motion: Motion, skeleton, query, window: float = 0.5) -> str:
-    """The behaviour over the last ``window`` seconds: the motion's labels, else read from the root
-    (:func:`behaviour_of_root`)."""
+    """The behaviour over the last ``window`` seconds: the motion's labels, else inferred from the root."""
     n = max(2, int(round(window * motion.fps)))
     if motion.labels:
         tail = motion.labels[-n:]
         return max(set(tail), key=tail.count)
-    return behaviour_of_root(motion.root[-n:], motion.fps, skeleton, query)
-
-
-def behaviour_of_root(root: np.ndarray, fps: float, skeleton, query) -> str:
-    """The behaviour root poses [N >= 2, 4, 4] (world, canonical) show: their mean ground speed for
-    idle/walk/trot/gallop, and when still, their median lowering and nose-up pitch for lie and sit."""
     s = skeleton.body_scale
+    root = motion.root[-n:]
     pos = root[:, :3, 3]
-    speed = np.linalg.norm(np.diff(pos[:, [0, 2]], axis=0), axis=1).mean() * fps / s
+    speed = np.linalg.norm(np.diff(pos[:, [0, 2]], axis=0), axis=1).mean() * motion.fps / s
     fwd = root[:, :3, 2]
     pitch = float(np.median(np.arcsin(np.clip(fwd[:, 1], -1, 1))))
     ground = _support(query, pos, 0.3 * s)

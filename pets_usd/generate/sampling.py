@@ -321,9 +321,8 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             else:
                 # where each draw's whole clip ends, against the goal it was given
                 miss = None if goal is None else np.linalg.norm(decoded[:, -1, :3, 3] - np.asarray(goal, float), axis=1)
-                unlike = None if goal is None else _unlike_rest(decoded, label, cfg.fps, template.skeleton, query)
                 pick, (world, art) = _fewest_paws_inside(worlds, a[:, : keep + 1].numpy(), model_skeleton,
-                                                         template.skeleton, query, kept, miss, unlike)
+                                                         template.skeleton, query, kept, miss)
             g, a = g[pick : pick + 1], a[pick : pick + 1]
             prefix = relative_steps(g[:, keep:])[0]  # what this clip planned past the seam
             g, a = g[:, : keep + 1], a[:, : keep + 1]
@@ -366,28 +365,8 @@ def _kept_clip(skeleton, source, query, fps: float, world: np.ndarray, art: np.n
     return world, art, inside
 
 
-#: Rests a draw's decoded end is read for (:func:`_unlike_rest`).
-READ_RESTS = ("sit", "lie")
-
-
-def _unlike_rest(decoded: np.ndarray, label: int, fps: float, skeleton, query, window: float = 0.5) -> np.ndarray | None:
-    """[K] 1 where a draw's whole decoded clip (root poses [K, T+1, 4, 4], world) does not end in the rest
-    asked for (``label``, an id of :data:`~pets_usd.core.motion.BEHAVIOURS`, one of :data:`READ_RESTS`;
-    read as :func:`pets_usd.generate.goal_metrics.behaviour_of_root` reads it), else 0; None for
-    other behaviours."""
-    from pets_usd.core.motion import BEHAVIOURS
-    from pets_usd.generate.goal_metrics import behaviour_of_root
-
-    want = BEHAVIOURS[int(label)] if 0 <= int(label) < len(BEHAVIOURS) else None
-    if want not in READ_RESTS:
-        return None
-    n = max(2, int(round(window * fps)))
-    return np.array([float(behaviour_of_root(d[-n:], fps, skeleton, query) != want) for d in decoded])
-
-
 def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skeleton, skeleton, query,
-                        kept, miss: np.ndarray | None = None, unlike: np.ndarray | None = None
-                        ) -> tuple[int, tuple[np.ndarray, np.ndarray]]:
+                        kept, miss: np.ndarray | None = None) -> tuple[int, tuple[np.ndarray, np.ndarray]]:
     """The candidate clip (root poses [K][F, 4, 4], the model's joint angles arts [K, F, J, 3]) whose kept
     motion (``kept(world, art)`` -> (root, joint angles, inside paws or None), :func:`_kept_clip`: on the
     pet's legs, after the clean-up) has a paw of ``skeleton`` inside furniture
@@ -395,9 +374,8 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
     fewest frames: its index and that motion (root, joint angles).
 
     The candidates are ranked by their raw paws (``model_skeleton`` posed with the model's angles,
-    one batched test), ties by ``unlike`` [K] (1 where a draw does not end in the rest its goal asks
-    for, :func:`_unlike_rest`; None: all alike), then by ``miss`` [K] (how far each draw's whole clip
-    ends from its goal; None: the order drawn); the kept motion is made in that order until one keeps every paw clear (ties:
+    one batched test), ties by ``miss`` [K] (how far each draw's whole clip ends from its goal; None:
+    the order drawn); the kept motion is made in that order until one keeps every paw clear (ties:
     the earlier in the ranking), so a clip in open space costs one clean-up.
     Scoring the raw paws alone left paws in furniture that the clean-up and the pet's own legs put
     there (bedroom, 3 x 6 s: rigged stretch cat 4.6 % of frames, 1.3 % scored on the kept motion).
@@ -407,8 +385,7 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
 
     raw = paws_inside(query, np.stack([paw_positions(w, a, model_skeleton) for w, a in zip(worlds, arts)])).any(2).sum(1)
     best = None
-    zeros = np.zeros(len(raw))
-    order = np.lexsort((zeros if miss is None else miss, zeros if unlike is None else unlike, raw))
+    order = np.lexsort((np.zeros(len(raw)) if miss is None else miss, raw))
     for k in order:
         world, art, inside = kept(worlds[k], arts[k])
         if inside is None:

@@ -204,22 +204,6 @@ def test_of_the_latent_draws_the_clip_clear_of_furniture_is_chained():
     assert _fewest_paws_inside([walk, beside], arts, sk, sk, query, kept)[0] == 1
     assert _fewest_paws_inside([beside, walk], arts, sk, sk, query, kept)[0] == 0
     assert _fewest_paws_inside([beside, beside], arts, sk, sk, query, kept)[0] == 0
-    # a rest asked for: of draws equally clear, the one that ends in it, whatever their misses
-    from pets_usd.core.geometry.rotations import axis_angle_to_matrix
-    from pets_usd.core.motion import BEHAVIOURS
-    from pets_usd.generate.sampling import _unlike_rest
-
-    still = np.repeat(beside[-1:], frames, 0)
-    sat = still.copy()
-    sat[:, :3, :3] = sat[:, :3, :3] @ np.asarray(axis_angle_to_matrix(np.array([-0.25, 0.0, 0.0])))  # nose up
-    assert np.arcsin(sat[0, 1, 2]) == pytest.approx(0.25, abs=1e-6)
-    unlike = _unlike_rest(np.stack([still, sat]), BEHAVIOURS.index("sit"), 30.0, sk, query)
-    assert unlike.tolist() == [1.0, 0.0]
-    assert _unlike_rest(np.stack([still, sat]), BEHAVIOURS.index("walk"), 30.0, sk, query) is None
-    miss = np.array([0.0, 0.5])  # two draws with the same paws: the nearer end first, unless it is unlike the rest
-    assert _fewest_paws_inside([beside, beside], arts, sk, sk, query, kept, miss)[0] == 0
-    assert _fewest_paws_inside([beside, beside], arts, sk, sk, query, kept, miss, unlike)[0] == 1
-    assert _fewest_paws_inside([walk, beside], arts, sk, sk, query, kept, miss, np.array([0.0, 1.0]))[0] == 1
 
 
 def test_seam_easing_off_changes_only_what_follows_the_first_seam(workdir, tmp_path):
