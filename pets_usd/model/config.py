@@ -219,8 +219,8 @@ class ModelConfig:
             raise ValueError(f"prior_temperature must be in (0, 4], got {self.prior_temperature}")
         if self.rest_height_weight < 0:
             raise ValueError("rest_height_weight must be >= 0")
-        if self.tilt_scope not in ("all", "rests"):
-            raise ValueError(f"tilt_scope must be 'all' or 'rests', got {self.tilt_scope!r}")
+        if self.tilt_scope not in ("all", "rests", "rest_frames"):
+            raise ValueError(f"tilt_scope must be 'all', 'rests' or 'rest_frames', got {self.tilt_scope!r}")
         if self.goal_end_scope not in ("all", "jumps"):
             raise ValueError(f"goal_end_scope must be 'all' or 'jumps', got {self.goal_end_scope!r}")
         if self.cdd_prior_weight < 0 or self.goal_end_weight < 0:

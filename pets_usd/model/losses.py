@@ -57,7 +57,7 @@ def heading_error(g_pred: Tensor, g: Tensor) -> Tensor:
     return torch.atan2(cross, dot).abs().flatten(1).mean(dim=1)
 
 
-def tilt_error(g_pred: Tensor, g: Tensor) -> Tensor:
+def tilt_error(g_pred: Tensor, g: Tensor, frames: Tensor | None = None) -> Tensor:
     """Mean tilt difference (about radians for small angles: the change in the vertical component of
     the forward and right axes, i.e. sin(pitch) and sin(roll)) of root poses [B, T, 4, 4] -> [B].
     The heading term sees yaw only; a sit pitches the body up and a lie or a jump arc tilts it.
@@ -70,6 +70,8 @@ def tilt_error(g_pred: Tensor, g: Tensor) -> Tensor:
         (0.2955, 0.0)
     """
     diff = (g_pred[..., 1, 0] - g[..., 1, 0]).abs() + (g_pred[..., 1, 2] - g[..., 1, 2]).abs()
+    if frames is not None:  # [B, T] weights: only those frames count (still averaged over all T)
+        diff = diff * frames
     return diff.flatten(1).mean(dim=1)
 
 

@@ -182,7 +182,10 @@ class MotionModel(nn.Module):
             loss_g = loss_g + cfg.heading_weight * heading
         tilt = tilt_error(g_pred[:, 1:], g[:, 1:]) / cfg.heading_scale_rad
         if cfg.tilt_weight > 0:
-            loss_g = loss_g + cfg.tilt_weight * tilt * (1.0 if cfg.tilt_scope == "all" else self._rests(batch, tilt))
+            if cfg.tilt_scope == "rest_frames":
+                loss_g = loss_g + cfg.tilt_weight * tilt_error(g_pred[:, 1:], g[:, 1:], self._rest_frames(batch, g)[:, 1:]) / cfg.heading_scale_rad
+            else:
+                loss_g = loss_g + cfg.tilt_weight * tilt * (1.0 if cfg.tilt_scope == "all" else self._rests(batch, tilt))
         height = height_error(g_pred[:, 1:], g[:, 1:]) / cfg.path_scale_m
         if cfg.rest_height_weight > 0:
             loss_g = loss_g + cfg.rest_height_weight * height * self._rests(batch, height)
@@ -249,6 +252,16 @@ class MotionModel(nn.Module):
             "g_pred": g_pred,
             "a_pred": a_pred,
         }
+
+    @staticmethod
+    def _rest_frames(batch: Mapping[str, Tensor], g: Tensor) -> Tensor:
+        """[B, T+1]: 1 on the frames labelled sit, lie or groom (``batch["labels"]``), else 0."""
+        if "labels" not in batch:
+            return g.new_zeros(g.shape[:2])
+        from pets_usd.core.motion import BEHAVIOURS
+
+        rest = torch.tensor([BEHAVIOURS.index(b) for b in ("sit", "lie", "groom")], device=g.device)
+        return torch.isin(batch["labels"], rest).to(g.dtype)
 
     @staticmethod
     def _rests(batch: Mapping[str, Tensor], like: Tensor) -> Tensor:

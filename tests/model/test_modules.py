@@ -225,6 +225,7 @@ def test_tilt_term_sees_a_pitch_the_heading_term_does_not():
 
 
 @pytest.mark.parametrize("term, weights", [("tilt", {"tilt_weight": 1.0, "tilt_scope": "rests"}),
+                                           ("tilt", {"tilt_weight": 1.0, "tilt_scope": "rest_frames"}),
                                            ("height", {"rest_height_weight": 1.0})])
 def test_rest_terms_count_only_windows_with_a_rest(term, weights):
     from pets_usd.core.motion import BEHAVIOURS
@@ -242,7 +243,11 @@ def test_rest_terms_count_only_windows_with_a_rest(term, weights):
         per_clip.append(float(m(one)["loss"] - off(one)["loss"]))
         assert m(one)[term] > 0  # reported for every clip, counted only where there is a rest
     assert per_clip[0] == pytest.approx(0, abs=1e-6) and per_clip[2] == pytest.approx(0, abs=1e-6)
-    assert per_clip[1] == pytest.approx(float(m({key: v[1:2] for key, v in b.items()})[term]), rel=1e-4)
+    whole = float(m({key: v[1:2] for key, v in b.items()})[term])
+    if weights.get("tilt_scope") == "rest_frames":  # only the sitting frames 10..16 of the 16 steps
+        assert 0 < per_clip[1] < whole
+    else:
+        assert per_clip[1] == pytest.approx(whole, rel=1e-4)
     with pytest.raises(ValueError, match="tilt_scope"):
         tiny_config(tilt_scope="sits").check()
 
