@@ -92,12 +92,16 @@ class ModelConfig:
     # from standing pitches 0.20 rad (shipped 0.03), still under goal_metrics' 0.25; goals with the
     # behaviour 13 / 21 % (procedural), 12 / 8 % (bedroom), the shipped recipe 29 / 21 % and 14 / 6 %
     tilt_weight: float = 0.0
-    # which windows the tilt term counts: "all", or "rests" (only windows with a sit, lie or groom
-    # frame, where the pitch and the lowering are the behaviour; the walks keep the step-wise L1 alone)
+    # which windows the tilt term counts: "all", "rests" (windows with a sit, lie or groom frame) or
+    # "rest_frames" (only those frames). Session 14, 1.0 on "rests" fine-tuning the shipped
+    # checkpoint 2000 steps: held-out sits from standing end pitched 0.15-0.18 rad (shipped 0.00) and
+    # directed sits end sitting 4-6 of 8 / 6-7 of 12 (shipped 0), but the bedroom's raw glide rises to
+    # 0.10-0.17 of runs (issue 13's bar 0.05; samples/checkpoint_card.md)
     tilt_scope: str = "all"
     # L1 on the root's height (/ path_scale_m) in windows with a sit, lie or groom frame: the path
     # term's height is one coordinate of three, averaged over every frame, and it left a lie's
-    # lowering unreconstructed (posterior 0.012 of the data's 0.041 m, session 14)
+    # lowering unreconstructed (posterior 0.012 of the data's 0.041 m, session 14). At 2 (session 14)
+    # the held-out lies' prior lowering went from 0.012 to 0.022 m: still no directed lie
     rest_height_weight: float = 0.0
     # sampling only (generation and evaluation; training's prior draws stay at 1): the learnt
     # prior's standard deviation is multiplied by this. At 1 the samples are far narrower than the

@@ -162,6 +162,8 @@ def test_cli_bad_inputs_one_line(tmp_path):
     assert p.returncode == 3 and "wings" in p.stderr and str(bad) in p.stderr and len(p.stderr.strip().splitlines()) == 1
     p = _cli("train", "--data", str(tmp_path), "-o", str(tmp_path / "r"), "--resume")
     assert p.returncode == 3 and "Traceback" not in p.stderr
+    p = _cli("train", "--data", str(tmp_path), "-o", str(tmp_path / "r"), "--init", str(tmp_path / "nothing"))
+    assert p.returncode == 3 and "nothing" in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.slow

@@ -21,6 +21,8 @@ def add_parser(sub, name, help_text):
     p.add_argument("--config", metavar="FILE", help='JSON file {"model": {...}, "train": {...}} overriding the defaults '
                    "of pets_usd.model.ModelConfig and pets_usd.model.train.TrainConfig")
     p.add_argument("--resume", action="store_true", help="continue the run in RUN_DIR exactly where it stopped")
+    p.add_argument("--init", metavar="CHECKPOINT", help="fine-tune: start from this checkpoint's weights and data "
+                   "statistics (a folder holding model.safetensors, a run folder, or 'default' for the shipped model)")
     p.add_argument("--steps", type=int, metavar="N", help="total optimisation steps (overrides the config)")
     p.add_argument("--seed", type=int, metavar="N", help="random seed (overrides the config)")
     p.add_argument("--batch-size", type=int, metavar="N", help="global batch size (default 16, the paper's)")
@@ -50,8 +52,15 @@ def run(args) -> int:
         model_cfg, train_cfg = read_config_file(state, sections=("model", "train"))
     else:
         model_cfg, train_cfg = (ModelConfig(), TrainConfig()) if not args.config else read_config_file(args.config)
-    over = {k: v for k, v in (("steps", args.steps), ("seed", args.seed), ("batch_size", args.batch_size), ("num_threads", args.threads)) if v is not None}
-    with flags_for({"num_threads": "--threads"}):
+    init = None
+    if args.init and not args.resume:
+        from pets_usd.model.checkpoint import DEFAULT_CHECKPOINT, check_safetensors, checkpoint_paths
+
+        init = os.fspath(DEFAULT_CHECKPOINT if args.init == "default" else args.init)
+        check_safetensors(checkpoint_paths(init)[0])
+    over = {k: v for k, v in (("steps", args.steps), ("seed", args.seed), ("batch_size", args.batch_size),
+                              ("num_threads", args.threads), ("init_from", init)) if v is not None}
+    with flags_for({"num_threads": "--threads", "init_from": "--init"}):
         train_cfg = dataclasses.replace(train_cfg, **over)
     if args.no_floating_loss:
         model_cfg = dataclasses.replace(model_cfg, use_cdd=False)
