@@ -9,6 +9,7 @@ import numpy as np
 BEHAVIOURS: tuple[str, ...] = ("idle", "walk", "trot", "turn", "sit", "lie", "groom", "jump_up", "jump_down",
                                "gallop", "stalk")  # new labels are appended, so earlier ids keep their meaning
 JUMP_BEHAVIOURS: tuple[str, ...] = ("jump_up", "jump_down")
+REST_BEHAVIOURS: tuple[str, ...] = ("sit", "lie", "groom")  # the body settles onto its surface
 
 
 @dataclass

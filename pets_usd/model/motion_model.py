@@ -255,23 +255,21 @@ class MotionModel(nn.Module):
 
     @staticmethod
     def _rest_frames(batch: Mapping[str, Tensor], g: Tensor) -> Tensor:
-        """[B, T+1]: 1 on the frames labelled sit, lie or groom (``batch["labels"]``), else 0."""
+        """[B, T+1]: 1 on the frames labelled with a :data:`~pets_usd.core.motion.REST_BEHAVIOURS`
+        behaviour (``batch["labels"]``), else 0."""
         if "labels" not in batch:
             return g.new_zeros(g.shape[:2])
-        from pets_usd.core.motion import BEHAVIOURS
+        from pets_usd.core.motion import BEHAVIOURS, REST_BEHAVIOURS
 
-        rest = torch.tensor([BEHAVIOURS.index(b) for b in ("sit", "lie", "groom")], device=g.device)
+        rest = torch.tensor([BEHAVIOURS.index(b) for b in REST_BEHAVIOURS], device=g.device)
         return torch.isin(batch["labels"], rest).to(g.dtype)
 
-    @staticmethod
-    def _rests(batch: Mapping[str, Tensor], like: Tensor) -> Tensor:
-        """[B]: 1 for the windows with a sit, lie or groom frame (``batch["labels"]``), else 0."""
+    @classmethod
+    def _rests(cls, batch: Mapping[str, Tensor], like: Tensor) -> Tensor:
+        """[B]: 1 for the windows with a rest frame (:meth:`_rest_frames`), else 0."""
         if "labels" not in batch:
             return torch.zeros_like(like)
-        from pets_usd.core.motion import BEHAVIOURS
-
-        rest = torch.tensor([BEHAVIOURS.index(b) for b in ("sit", "lie", "groom")], device=like.device)
-        return torch.isin(batch["labels"], rest).any(dim=1).to(like.dtype)
+        return cls._rest_frames(batch, batch["labels"].to(like.dtype)).amax(dim=1)
 
     # ---- inference ----------------------------------------------------------------------------
     def decode_articulation(self, g: Tensor, a0: Tensor, z_a: Tensor, a_prev: Tensor | None = None) -> Tensor:

@@ -193,12 +193,12 @@ def epoch_order(jump: torch.Tensor, repeat: int, labels: torch.Tensor | None = N
         >>> epoch_order(torch.zeros(2, 2, dtype=torch.bool), 3, torch.tensor([[1, 4], [4, 4]]), 2)
         [0, 0, 1]
     """
-    from pets_usd.core.motion import BEHAVIOURS
+    from pets_usd.core.motion import BEHAVIOURS, REST_BEHAVIOURS
 
     has_jump = jump.flatten(1).any(dim=1).tolist()
     settles = [False] * len(has_jump)
     if labels is not None:
-        rest = torch.tensor([BEHAVIOURS.index(b) for b in ("sit", "lie", "groom")])
+        rest = torch.tensor([BEHAVIOURS.index(b) for b in REST_BEHAVIOURS])
         end, first = labels[:, -1], labels[:, 0]
         settles = (torch.isin(end, rest) & (end != first)).tolist()
     reads = [max(repeat if j else 1, settle_repeat if st else 1) for j, st in zip(has_jump, settles)]
@@ -295,7 +295,6 @@ def _load_state(run_dir: Path, model: MotionModel, opt: torch.optim.Optimizer) -
     return int(doc["step"]), list(doc.get("history", []))
 
 
-@torch.no_grad()
 def _init_weights(model: MotionModel, checkpoint: str) -> None:
     """Start from a checkpoint's weights and statistics (the normalisation its weights were trained with)."""
     source = load_model(checkpoint)
@@ -305,6 +304,7 @@ def _init_weights(model: MotionModel, checkpoint: str) -> None:
         raise InputError(checkpoint, f"its architecture does not match the model config ({str(err).splitlines()[0]})") from None
 
 
+@torch.no_grad()
 def validate(model: MotionModel, data: Mapping[str, torch.Tensor], chunk: int = 16) -> dict[str, float]:
     """Mean loss terms over a stacked split (posterior means, no augmentation)."""
     n = next(iter(data.values())).shape[0]
