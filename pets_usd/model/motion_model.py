@@ -55,6 +55,18 @@ def ease_from_steps(dg: Tensor, prefix: Tensor) -> Tensor:
     return torch.cat([head, dg[:, k:]], dim=1)
 
 
+def rest_frames(labels: Tensor) -> Tensor:
+    """Which frames of behaviour ids ``labels`` [...] are a rest (:data:`~pets_usd.core.motion.REST_BEHAVIOURS`): bool [...].
+
+    Example:
+        >>> rest_frames(torch.tensor([[1, 4, 5, 7]])).tolist()
+        [[False, True, True, False]]
+    """
+    from pets_usd.core.motion import BEHAVIOURS, REST_BEHAVIOURS
+
+    return torch.isin(labels, torch.tensor([BEHAVIOURS.index(b) for b in REST_BEHAVIOURS], device=labels.device))
+
+
 def relative_steps(g: Tensor) -> Tensor:
     """dG_t = inv(G_{t-1}) @ G_t as 9D: g [B, T+1, 4, 4] -> [B, T, 9]."""
     return rigid_to_9d(invert_rigid(g[:, :-1]) @ g[:, 1:])
@@ -180,15 +192,20 @@ class MotionModel(nn.Module):
         loss_g = recon_dg + cfg.path_weight * path + cfg.kl_trajectory * kl_g
         if cfg.heading_weight > 0:
             loss_g = loss_g + cfg.heading_weight * heading
+        # the frames and windows with a sit, lie or groom, where the rest terms count
+        rests = (rest_frames(batch["labels"]) if "labels" in batch else torch.zeros(g.shape[:2], dtype=torch.bool,
+                                                                                      device=g.device)).to(g.dtype)
+        rest_windows = rests.amax(dim=1)
         tilt = tilt_error(g_pred[:, 1:], g[:, 1:]) / cfg.heading_scale_rad
         if cfg.tilt_weight > 0:
             if cfg.tilt_scope == "rest_frames":
-                loss_g = loss_g + cfg.tilt_weight * tilt_error(g_pred[:, 1:], g[:, 1:], self._rest_frames(batch, g)[:, 1:]) / cfg.heading_scale_rad
+                counted = tilt_error(g_pred[:, 1:], g[:, 1:], rests[:, 1:]) / cfg.heading_scale_rad
             else:
-                loss_g = loss_g + cfg.tilt_weight * tilt * (1.0 if cfg.tilt_scope == "all" else self._rests(batch, tilt))
+                counted = tilt if cfg.tilt_scope == "all" else tilt * rest_windows
+            loss_g = loss_g + cfg.tilt_weight * counted
         height = height_error(g_pred[:, 1:], g[:, 1:]) / cfg.path_scale_m
         if cfg.rest_height_weight > 0:
-            loss_g = loss_g + cfg.rest_height_weight * height * self._rests(batch, height)
+            loss_g = loss_g + cfg.rest_height_weight * height * rest_windows
         cdd = cdd_prior = goal_end = torch.zeros(B, device=g.device)
         g_prior = None
         if (cfg.use_cdd and cfg.cdd_prior_weight > 0) or cfg.goal_end_weight > 0:
@@ -252,24 +269,6 @@ class MotionModel(nn.Module):
             "g_pred": g_pred,
             "a_pred": a_pred,
         }
-
-    @staticmethod
-    def _rest_frames(batch: Mapping[str, Tensor], g: Tensor) -> Tensor:
-        """[B, T+1]: 1 on the frames labelled with a :data:`~pets_usd.core.motion.REST_BEHAVIOURS`
-        behaviour (``batch["labels"]``), else 0."""
-        if "labels" not in batch:
-            return g.new_zeros(g.shape[:2])
-        from pets_usd.core.motion import BEHAVIOURS, REST_BEHAVIOURS
-
-        rest = torch.tensor([BEHAVIOURS.index(b) for b in REST_BEHAVIOURS], device=g.device)
-        return torch.isin(batch["labels"], rest).to(g.dtype)
-
-    @classmethod
-    def _rests(cls, batch: Mapping[str, Tensor], like: Tensor) -> Tensor:
-        """[B]: 1 for the windows with a rest frame (:meth:`_rest_frames`), else 0."""
-        if "labels" not in batch:
-            return torch.zeros_like(like)
-        return cls._rest_frames(batch, batch["labels"].to(like.dtype)).amax(dim=1)
 
     # ---- inference ----------------------------------------------------------------------------
     def decode_articulation(self, g: Tensor, a0: Tensor, z_a: Tensor, a_prev: Tensor | None = None) -> Tensor:

@@ -34,7 +34,7 @@ from pets_usd.core.errors import InputError, OutputExistsError, PetsError
 from pets_usd.core.io import atomic_write_text
 from pets_usd.model.checkpoint import load_model, read_tensors, save_model, write_tensors
 from pets_usd.model.config import ModelConfig
-from pets_usd.model.motion_model import MotionModel
+from pets_usd.model.motion_model import MotionModel, rest_frames
 
 log = logging.getLogger(__name__)
 
@@ -193,14 +193,11 @@ def epoch_order(jump: torch.Tensor, repeat: int, labels: torch.Tensor | None = N
         >>> epoch_order(torch.zeros(2, 2, dtype=torch.bool), 3, torch.tensor([[1, 4], [4, 4]]), 2)
         [0, 0, 1]
     """
-    from pets_usd.core.motion import BEHAVIOURS, REST_BEHAVIOURS
-
     has_jump = jump.flatten(1).any(dim=1).tolist()
     settles = [False] * len(has_jump)
     if labels is not None:
-        rest = torch.tensor([BEHAVIOURS.index(b) for b in REST_BEHAVIOURS])
         end, first = labels[:, -1], labels[:, 0]
-        settles = (torch.isin(end, rest) & (end != first)).tolist()
+        settles = (rest_frames(end) & (end != first)).tolist()
     reads = [max(repeat if j else 1, settle_repeat if st else 1) for j, st in zip(has_jump, settles)]
     return [i for i, r in enumerate(reads) for _ in range(r)]
 
@@ -402,9 +399,10 @@ def train(
     n = len(order)
 
     model = MotionModel(model_cfg)
-    model.set_statistics(data["dg"] if "dg" in data else _dg(data["g"]), data["a"])
     if train_cfg.init_from and not resume:
-        _init_weights(model, train_cfg.init_from)
+        _init_weights(model, train_cfg.init_from)  # its statistics with its weights
+    else:
+        model.set_statistics(data["dg"] if "dg" in data else _dg(data["g"]), data["a"])
     if train_cfg.train_parts != "all":
         (model.articulation if train_cfg.train_parts == "trajectory" else model.trajectory).requires_grad_(False)
     opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=train_cfg.lr)
