@@ -32,6 +32,8 @@ Units = Literal["m", "cm", "mm", "in", "ft"]
 Skinning = Literal["dqs", "lbs"]
 #: A facing direction in a source's axes.
 Direction = Literal["+x", "-x", "+y", "-y", "+z", "-z"]
+#: Who plays a generated shot's jumps: the synth's ballistic jump, or the motion model.
+JumpSource = Literal["ballistic", "model"]
 
 
 def choices(literal) -> tuple[str, ...]:

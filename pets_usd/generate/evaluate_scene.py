@@ -341,8 +341,9 @@ def _generate_stage(stage: Path, pet: Path, model, samples: int, seconds: float,
                     wandering, seam_easing: bool = True):
     from pets_usd.generate.sampling import GenerateConfig, generate
 
+    # the raw figures are the model's alone: its own clips play the jumps too
     cfg = GenerateConfig(samples=samples, seconds=seconds, seed=seed, contact_cleanup=cleanup, wandering=wandering,
-                         seam_easing=seam_easing)
+                         seam_easing=seam_easing, jumps="ballistic" if cleanup else "model")
     res = generate(stage, pet, work / f"shot_{'clean' if cleanup else 'raw'}.usda", cfg, auto_start=True, force=True,
                    model=model)
     return list(res.motions.values())

@@ -171,8 +171,8 @@ def directed_planner(affordances, node: int, behavior: str, clip_seconds: float,
     return GoalPlanner(affordances, [goal], clip_seconds, body_scale, seed, advance_seconds=advance_seconds, query=query)
 
 
-def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_easing: bool = True
-                   ) -> tuple[dict, list[GoalOutcome]]:
+def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_easing: bool = True,
+                   jumps: str = "ballistic") -> tuple[dict, list[GoalOutcome]]:
     """Sample ``goals`` spots from ``scene``'s affordances, generate toward each from a seeded start, score.
 
     Args:
@@ -182,6 +182,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
         goals: how many goals.
         seed: draws the starts, goals, behaviours and the model's noise.
         seam_easing: :attr:`~pets_usd.generate.sampling.GenerateConfig.seam_easing`.
+        jumps: :attr:`~pets_usd.generate.sampling.GenerateConfig.jumps`.
 
     Returns:
         (:func:`summarize` of the outcomes, the outcomes).
@@ -226,7 +227,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
         seconds += 2 * advance_s if behavior in ARRIVAL_BEHAVIOURS else 0.0
         frames = int(round(seconds * model.cfg.fps)) + 1
         motion = sample_motions(model, mesh, template, start, frames, 1, seed + k, query=query, goals=planner,
-                                ease_seams=seam_easing)[0]
+                                ease_seams=seam_easing, jumps=jumps)[0]
         outcomes.append(score_goal(motion, aff.nodes[node], behavior, length, sk, query))
     return summarize(outcomes), outcomes
 

@@ -411,12 +411,24 @@ class GoalPlanner:
         for k, (d, kind) in enumerate(zip(step, kinds)):
             if kind == JUMP:
                 if travelled < 0.3 * budget:  # close to the take-off: this clip jumps
-                    return pts[k + 1].copy(), "jump_up" if pts[k + 1, 1] > pts[k, 1] else "jump_down"
+                    return pts[self._landing(pts, kinds, k)].copy(), "jump_up" if pts[k + 1, 1] > pts[k, 1] else "jump_down"
                 return pts[k].copy(), gait  # walk to the take-off first
             if travelled + d >= budget:  # the point on this edge one clip of walking along the route
                 return self._in_sight(pos, pts, kinds, budget), gait
             travelled += d
         return self._in_sight(pos, pts, kinds, budget), gait
+
+    def _landing(self, pts: np.ndarray, kinds, k: int) -> int:
+        """The route point a jump from ``pts[k]`` (route step ``k`` a jump) lands on: the farthest
+        of the walk steps after its landing cell (on the rim of the surface) that stays within
+        :attr:`~pets_usd.generate.affordances.AffordanceConfig.jump_reach` of the take-off, so the
+        pet lands inside the surface, towards its goal, rather than on its edge."""
+        reach = self.affordances.config.jump_reach
+        land = k + 1
+        while (land + 1 < len(pts) and kinds[land] != JUMP
+               and np.hypot(*(pts[land + 1, [0, 2]] - pts[k, [0, 2]])) <= reach):
+            land += 1
+        return land
 
     def _along(self, pts: np.ndarray, kinds, distance: float) -> np.ndarray:
         """The point ``distance`` along a route's walk edges (its end, or the take-off of a jump)."""

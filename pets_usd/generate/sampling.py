@@ -21,10 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
+from pets_usd.core.config import JumpSource, check_choice
 from pets_usd.core.errors import ConfigError, InputError, PetsError
 from pets_usd.core.io import check_writable, rollback_on_error
-from pets_usd.core.motion import Motion, resample
+from pets_usd.core.motion import BEHAVIOURS, JUMP_BEHAVIOURS, Motion, resample
 from pets_usd.generate.goals import WanderConfig
+from pets_usd.generate.jumps import jump_clip
 from pets_usd.usd.stage import StageFrame
 
 
@@ -56,6 +58,9 @@ class GenerateConfig:
             had planned for the same frames (:func:`~pets_usd.model.motion_model.ease_from_steps`);
             False: each clip's own steps from the seam on (the seams jump). A measurement switch:
             which a checkpoint steps better with is its own (the checkpoint card, session 13).
+        jumps: who plays the planner's jumps: ``"ballistic"`` (the synth's jump, take-off to
+            landing: :mod:`pets_usd.generate.jumps`; the model does not land jumps) or ``"model"``
+            (the model's own clips, as they come).
     """
 
     samples: int = 3
@@ -70,6 +75,10 @@ class GenerateConfig:
     widest_start: bool = True
     wandering: WanderConfig = WanderConfig()
     seam_easing: bool = True
+    jumps: JumpSource = "ballistic"
+
+    def __post_init__(self):
+        check_choice("jumps", self.jumps, JumpSource)
 
 
 @dataclass
@@ -221,7 +230,8 @@ def _float64_copy(model):
 @_single_threaded_inference
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
                    progress: bool = False, timings: dict | None = None, query=None, goals=None,
-                   stride: int | None = None, ease_seams: bool = True, candidates: int | None = None) -> list[Motion]:
+                   stride: int | None = None, ease_seams: bool = True, candidates: int | None = None,
+                   jumps: str = "ballistic") -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
     Each clip after the first is conditioned on the motion so far (the model's root history and
@@ -250,6 +260,10 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             the pet's legs, after the clean-up) has a paw inside furniture in the fewest frames is
             chained (:func:`_fewest_paws_inside`). None: :data:`SCENE_CANDIDATES` with a ``query``, 1
             without (the raw model output).
+        jumps: who plays a clip whose goal is labelled ``jump_up`` or ``jump_down``:
+            ``"ballistic"``, the synth's jump from the pose so far to the goal
+            (:func:`pets_usd.generate.jumps.jump_clip`, as many frames as the jump takes), or
+            ``"model"``, a model clip like any other (:attr:`GenerateConfig.jumps`).
 
     The model's joint angles are the template cat's (at the pet's body scale); a pet whose legs are
     not the template's has them retargeted onto its own legs before any clean-up
@@ -270,7 +284,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     cfg = model.cfg
     steps = cfg.num_steps
     keep = chain_stride(cfg, stride)
-    clips = max(1, int(np.ceil((num_frames - 1) / keep)))
+    check_choice("jumps", jumps, JumpSource)
     cond_cfg = ConditionConfig(n_bg=cfg.num_bg_points, n_limb=cfg.num_limb_points, body_units=cfg.body_units,
                                history_frames=cfg.history_frames, near_share=cfg.bg_near_share)
     keys = ["p_bg", "p_limb", "d_fg", "g0"] + (["hist"] if cfg.history_frames else []) + (["goal", "goal_mask"] if cfg.use_goal else [])
@@ -284,7 +298,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=samples * clips, desc="generating", unit="clip")
+        bar = tqdm(total=samples * (num_frames - 1), desc="generating", unit="frame")
     for s in range(samples):
         rng = np.random.default_rng([seed, s])
         gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
@@ -294,10 +308,24 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             a0 = standing_start(source, start)[1]
         a_prev = a0
         prefix = None
-        for c in range(clips):
+        frames, c = 1, -1
+        while frames < num_frames:
+            c += 1
             t0 = time.perf_counter()
             goal = goals(s, c, pose) if goals is not None else None
             goal, label, yaw = (tuple(goal) + (None,))[:3] if isinstance(goal, tuple) else (goal, 0, None)
+            if jumps == "ballistic" and goal is not None and BEHAVIOURS[label] in JUMP_BEHAVIOURS:
+                world, art = jump_clip(model_skeleton, pose, a0, np.asarray(goal, float), BEHAVIOURS[label], cfg.fps,
+                                       np.random.default_rng(rng.integers(2**62)), query)
+                kept_art = art if source is None else _kept_clip(template.skeleton, source, None, cfg.fps, world, art)[1]
+                roots.append(world[1:])
+                arts.append(kept_art[1:])
+                pose, a0, a_prev, prefix = world[-1], art[-1], art[-2], None
+                frames += len(world) - 1
+                timings["sampling"] += time.perf_counter() - t0
+                if bar:
+                    bar.update(min(len(world) - 1, num_frames - (frames - len(world) + 1)))
+                continue
             past = np.concatenate(roots)[:-1][-max(cfg.history_frames, 1):]
             if goal is not None and yaw is None:
                 yaw = goal_yaw(pose, goal, template.skeleton.body_scale)
@@ -330,8 +358,9 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             arts.append(art[1:])
             pose = _orthonormal(world[-1])
             a0, a_prev = a[0, -1].numpy(), a[0, -2].numpy()
+            frames += keep
             if bar:
-                bar.update(1)
+                bar.update(min(keep, num_frames - (frames - keep)))
         root = np.concatenate(roots)[:num_frames]
         so3 = np.concatenate(arts)[:num_frames]
         motions.append(Motion(cfg.fps, np.stack([_orthonormal(m) for m in root]), so3))
@@ -529,7 +558,7 @@ def generate(
     timings["affordances"] = time.perf_counter() - t0
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
                              progress, timings, query if config.contact_cleanup else None, goals=plan.planner,
-                             stride=config.clip_stride, ease_seams=config.seam_easing)
+                             stride=config.clip_stride, ease_seams=config.seam_easing, jumps=config.jumps)
     motions = [resample(m, fps_scene) for m in motions]
 
     t0 = time.perf_counter()

@@ -114,12 +114,13 @@ def test_long_shot_chains_five_beats_in_order(room):
     clips = math.ceil(60 / clip_s)  # a 60 s shot
     planner = GoalPlanner(aff, goals, clip_s)
     trail = _follow(planner, clips, start)
-    # each goal is reached in order (the follower stands on it), with its behaviour on arrival
+    # each goal is reached in order (the follower stands within the planner's arrival distance of
+    # it), with its behaviour on arrival
     visits = []
     for k, g in enumerate(goals):
         if g.position is None:
             continue
-        hit = [i for i, (p, _) in enumerate(trail) if p is not None and np.linalg.norm(p - g.position) < 1e-9]
+        hit = [i for i, (p, _) in enumerate(trail) if p is not None and np.linalg.norm(p - g.position) <= planner.arrive]
         assert hit, f"beat {k + 1} never reached"
         visits.append(hit[0])
     assert visits == sorted(visits)
@@ -225,3 +226,33 @@ def test_wandering_rests_at_each_goal_as_configured(room):
                                       1, start)[0][0], start)
     assert not np.array_equal(_follow(GoalPlanner(aff, [], clip_s, seed=4, wandering=WanderConfig(rest_first=False)),
                                       1, start)[0][0], start)
+
+
+def test_a_jump_lands_inside_its_surface_towards_the_goal(room):
+    """The affordances' jump edges end on a surface's rim; the jump itself lands as far along the
+    route on the top as it reaches from its take-off (``jump_reach``), so the pet does not land on
+    the edge with its hind paws over it, and has less left to walk."""
+    from pets_usd.generate.affordances import JUMP
+    from pets_usd.generate.goal_metrics import directed_planner
+
+    _, _, query, aff = room
+    here = aff.nearest_node(np.array([-0.5, 0.0, 0.5]))
+    reach = np.flatnonzero(aff.reachable_from(here))
+    raised = reach[aff.nodes[reach, 1] > aff.nodes[here, 1] + aff.config.step]
+    # the raised spot farthest from its surface's rim along the route: the goal lies inside a top
+    deepest, goal = -1.0, None
+    for node in raised:
+        route = aff.route(here, int(node))
+        kinds = aff.route_edge_kinds(route)
+        k = int(np.flatnonzero(np.asarray(kinds) == JUMP)[-1])
+        depth = np.hypot(*(aff.nodes[node, [0, 2]] - aff.nodes[route[k + 1], [0, 2]]))
+        if depth > deepest:
+            deepest, goal, rim, take_off = depth, int(node), aff.nodes[route[k + 1]], aff.nodes[route[k]]
+    assert deepest > 2 * aff.config.cell, "the test room has a top deeper than its rim"
+    planner = directed_planner(aff, goal, "jump_up", 64 / 30, 48 / 30, 1.0, 0, query)
+    trail = _follow(planner, 12, aff.nodes[here])
+    landing = next(p for p, lab in trail if lab == "jump_up")
+    to_goal = lambda p: np.hypot(*(p[[0, 2]] - aff.nodes[goal, [0, 2]]))
+    assert to_goal(landing) < to_goal(rim) - aff.config.cell
+    assert np.hypot(*(landing[[0, 2]] - take_off[[0, 2]])) <= aff.config.jump_reach
+    assert abs(landing[1] - aff.nodes[goal, 1]) <= aff.config.step

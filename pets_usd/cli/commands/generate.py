@@ -48,6 +48,12 @@ def _add_goal_arguments(p) -> None:
     g.add_argument("--shot-goals", metavar="SHOT", help="regenerate toward the /Shot/Goals of an earlier shot (e.g. after moving them); "
                    "to replace that shot, give it as -o too with --force")
     g.add_argument("--no-wander", action="store_true", help="without goals, leave the motion to the model (no wandering)")
+    from pets_usd.core.config import JumpSource, choices
+
+    # GenerateConfig.jumps' default (tests/cli checks it: importing the config here would slow every --help)
+    g.add_argument("--jumps", choices=choices(JumpSource), default="ballistic",
+                   help="who plays the route's jumps: ballistic = a ballistic jump from the take-off to the landing "
+                        "(the model does not land jumps), model = the motion model's own clips (default ballistic)")
     add_wandering(g)
 
 
@@ -87,7 +93,8 @@ def run(args) -> int:
 
     cfg = GenerateConfig(samples=args.samples, seconds=args.seconds, seed=args.seed, checkpoint=args.checkpoint,
                          time=args.time, use_cache=not args.no_cache,
-                         contact_cleanup=not args.no_contact_cleanup, asset_paths=args.asset_paths, wandering=wandering(args))
+                         contact_cleanup=not args.no_contact_cleanup, asset_paths=args.asset_paths, wandering=wandering(args),
+                         jumps=args.jumps)
     result = generate(args.scene, args.pet, args.output, cfg, start=args.start, auto_start=args.auto_start,
                       force=args.force, progress=not args.quiet, direction=_direction(args), wander=not args.no_wander)
     timings = {**result.timings, "total": time.perf_counter() - t0}

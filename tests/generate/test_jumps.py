@@ -1,0 +1,119 @@
+"""The ballistic jump the sampler plays for the planner's jumps: it starts on the pose it is given,
+eases from it, lands with all four paws on the top surface (not over its rim), and reaches the
+chained motion only when ``jumps="ballistic"``."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from pxr import Usd
+
+from pets_usd.core.errors import ConfigError
+from pets_usd.core.kinematics.skinning import joint_world_positions
+from pets_usd.core.motion import BEHAVIOURS
+from pets_usd.core.species.template import default_cat
+from pets_usd.generate.jumps import EASE_FRAMES, jump_clip
+from pets_usd.generate.sampling import GenerateConfig, sample_motions, standing_start
+from pets_usd.generate.scene_query import SceneQuery
+from pets_usd.model.config import ModelConfig
+from pets_usd.model.motion_model import MotionModel
+from pets_usd.usd.scene import read_scene_geometry
+from tests.generate.test_goals import SOFA, furnished_stage
+
+TOP = SOFA[0][1] + SOFA[1][1] / 2  # 0.45 m
+RIM_Z = SOFA[0][2] - SOFA[1][2] / 2  # the sofa's near edge, z = -0.4
+# the legs are solved analytically onto the surface: soles within 1 mm of it (the goal scorer's
+# landing tolerance is 3 cm)
+SOLE_TOL = 1e-3
+
+
+@pytest.fixture(scope="module")
+def sofa_room(tmp_path_factory):
+    path = furnished_stage(tmp_path_factory.mktemp("jumps") / "room.usda")
+    return read_scene_geometry(Usd.Stage.Open(str(path)))
+
+
+def _start(sk, z=-0.9):
+    pose = np.eye(4)
+    pose[:3, 3] = (SOFA[0][0], 0.0, z)  # on the floor, facing +Z: the sofa's near edge ahead
+    return standing_start(sk, pose)
+
+
+def _soles(sk, root, so3):
+    joints = np.asarray(joint_world_positions(sk, so3, root))
+    paws = list(sk.paw_joints)
+    return joints[:, paws], joints[:, paws, 1] - sk.rest_positions[paws, 1]
+
+
+def test_a_jump_to_the_rim_lands_all_four_paws_on_the_top(sofa_room):
+    sk = default_cat().skeleton
+    query = SceneQuery(sofa_room, sk.body_length)
+    pose, a0 = _start(sk)
+    rim = np.array([SOFA[0][0], TOP, RIM_Z + 0.02])  # where the affordances put a landing: on the rim
+    root, so3 = jump_clip(sk, pose, a0, rim, "jump_up", 30.0, np.random.default_rng(0), query)
+    np.testing.assert_allclose(root[0], pose)
+    np.testing.assert_allclose(so3[0], a0)
+    paws, soles = _soles(sk, root[-1:], so3[-1:])
+    np.testing.assert_allclose(soles[0], TOP, atol=SOLE_TOL)
+    # each paw has the top under it: the landing moved in past the rim (hind paws 0.17 m behind the origin)
+    under = query.support_height(paws[0][:, [0, 2]], np.full(4, TOP + 0.05))
+    np.testing.assert_allclose(under, TOP, atol=SOLE_TOL)
+    assert root[:, 1, 3].max() > TOP  # a flight above the top, not a climb through the sofa's side
+
+
+def test_the_jump_eases_from_a_pose_that_is_not_its_own(sofa_room):
+    """Frame 0 is the pose given, and the seam does not pop: the first step is no larger than the
+    second. The ease's share of the steps grows as smoothstep's increments (0.04, then 0.11 of the
+    difference over 8 frames) while the crouch starts from rest; without the ease the first step
+    would carry the whole difference (over 3 cm here)."""
+    sk = default_cat().skeleton
+    query = SceneQuery(sofa_room, sk.body_length)
+    pose, a0 = _start(sk)
+    pose[1, 3] += 0.03
+    spine = [sk.names.index(n) for n in ("spine1", "spine2", "spine3", "spine4")]
+    a0[spine, 1] += 0.3  # a turn's lateral bend
+    landing = np.array([SOFA[0][0], TOP, -0.1])
+    root, so3 = jump_clip(sk, pose, a0, landing, "jump_up", 30.0, np.random.default_rng(0), query)
+    np.testing.assert_allclose(root[0], pose)
+    np.testing.assert_allclose(so3[0], a0)
+    joints = np.asarray(joint_world_positions(sk, so3[: EASE_FRAMES + 1], root[: EASE_FRAMES + 1]))
+    assert np.linalg.norm(joints[EASE_FRAMES] - joints[0], axis=-1).max() > 0.03  # the poses differ
+    steps = np.linalg.norm(np.diff(joints, axis=0), axis=-1).max(1)
+    assert steps[0] <= steps[1]
+
+
+def test_the_sampler_plays_the_planners_jump_only_when_asked(sofa_room):
+    torch.manual_seed(0)
+    model = MotionModel(ModelConfig(num_steps=16, pointnet_widths=(16, 32), code_dim=32, channels=32, hidden=64,
+                                    time_dim=16)).eval()
+    cat = default_cat()
+    query = SceneQuery(sofa_room, cat.skeleton.body_length)
+    pose, _ = _start(cat.skeleton)
+    top = np.array([SOFA[0][0], TOP, -0.1])
+
+    def planner(sample, clip, root_pose):
+        return top, BEHAVIOURS.index("jump_up" if clip == 0 else "idle")
+
+    frames = 61
+    jumped = sample_motions(model, sofa_room, cat, pose, frames, 1, 0, query=query, goals=planner)[0]
+    own = sample_motions(model, sofa_room, cat, pose, frames, 1, 0, query=query, goals=planner, jumps="model")[0]
+    assert jumped.num_frames == own.num_frames == frames
+    start, a0 = standing_start(cat.skeleton, pose)
+    root, _ = jump_clip(cat.skeleton, start, a0, top, "jump_up", 30.0, np.random.default_rng(0), query)
+    n = len(root)  # the jump's root does not depend on the draws (they sway the tail)
+    np.testing.assert_allclose(jumped.root[:n], root, atol=1e-9)
+    _, soles = _soles(cat.skeleton, jumped.root[n - 1:n], jumped.so3[n - 1:n])
+    np.testing.assert_allclose(soles[0], TOP, atol=SOLE_TOL)  # it landed on the top
+    assert np.abs(own.root[:n, :3, 3] - root[:, :3, 3]).max() > 0.1
+    with pytest.raises(ConfigError, match="jumps"):
+        sample_motions(model, sofa_room, cat, pose, frames, 1, 0, goals=planner, jumps="hop")
+
+
+def test_the_config_refuses_an_unknown_jump_source_and_the_cli_default_is_the_configs():
+    from pets_usd.cli.main import build_parser
+
+    with pytest.raises(ConfigError, match="jumps 'hop'"):
+        GenerateConfig(jumps="hop")
+    args = build_parser().parse_args(["generate", "--scene", "s.usda", "--pet", "c.usda", "--auto-start", "-o", "o.usda"])
+    assert args.jumps == GenerateConfig().jumps
