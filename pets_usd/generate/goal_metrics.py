@@ -39,6 +39,10 @@ SIT_PITCH = 0.5 * 0.287  # radians of nose-up body pitch that read as sitting
 LIE_DROP = 0.5 * LIE_LOWERING  # metres (x body scale) the root sits lower than standing when lying
 
 
+#: The contact figures of :func:`pets_usd.generate.evaluate_scene.summarise_records` reported for directed motions.
+CONTACT_FIGURES = ("stance_within_3cm", "paw_inside_frames", "penetration_cm", "paw_floating_cm")
+
+
 @dataclass(frozen=True)
 class GoalOutcome:
     """The score of one directed motion."""
@@ -172,7 +176,7 @@ def directed_planner(affordances, node: int, behavior: str, clip_seconds: float,
 
 
 def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_easing: bool = True,
-                   jumps: str = "ballistic") -> tuple[dict, list[GoalOutcome]]:
+                   jumps: str = "ballistic", rest_model=None) -> tuple[dict, list[GoalOutcome]]:
     """Sample ``goals`` spots from ``scene``'s affordances, generate toward each from a seeded start, score.
 
     Args:
@@ -183,11 +187,16 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
         seed: draws the starts, goals, behaviours and the model's noise.
         seam_easing: :attr:`~pets_usd.generate.sampling.GenerateConfig.seam_easing`.
         jumps: :attr:`~pets_usd.generate.sampling.GenerateConfig.jumps`.
+        rest_model: the model's rest expert (:func:`~pets_usd.generate.sampling.sample_motions`).
 
     Returns:
-        (:func:`summarize` of the outcomes, the outcomes).
+        (:func:`summarize` of the outcomes, the outcomes). The summary's ``"contact"`` holds the
+        motion issue's contact figures over the directed motions (stance paws within 3 cm of a
+        surface, frames with a paw inside furniture, penetration and paw floating: what
+        ``eval-scene`` measures, :func:`~pets_usd.generate.evaluate_scene.measure_motion`).
     """
     from pets_usd.generate.affordances import build_affordances
+    from pets_usd.generate.evaluate_scene import measure_motion, summarise_records
     from pets_usd.generate.goals import ARRIVAL_BEHAVIOURS
     from pets_usd.generate.sampling import sample_motions
     from pets_usd.generate.scene_query import SceneQuery
@@ -203,7 +212,8 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
     from pets_usd.generate.sampling import chain_stride
 
     clip_s, advance_s = model.cfg.num_steps / model.cfg.fps, chain_stride(model.cfg) / model.cfg.fps
-    outcomes = []
+    outcomes, records = [], []
+    measure_rng = np.random.default_rng([seed, 0x636F6E74])
     starts = query.candidate_starts(max(4, goals // 5), rng)
     for k in range(goals):
         st = starts[k % len(starts)]
@@ -227,9 +237,14 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
         seconds += 2 * advance_s if behavior in ARRIVAL_BEHAVIOURS else 0.0
         frames = int(round(seconds * model.cfg.fps)) + 1
         motion = sample_motions(model, mesh, template, start, frames, 1, seed + k, query=query, goals=planner,
-                                ease_seams=seam_easing, jumps=jumps)[0]
+                                ease_seams=seam_easing, jumps=jumps, rest_model=rest_model)[0]
         outcomes.append(score_goal(motion, aff.nodes[node], behavior, length, sk, query))
-    return summarize(outcomes), outcomes
+        records.append(measure_motion(f"goal_{k}", motion.root, motion.so3, motion.fps, template, query, mesh, measure_rng,
+                                      chain_stride(model.cfg), model.cfg.num_steps))
+    summary = summarize(outcomes)
+    summary["contact"] = {name: stat["value"] for name, stat in summarise_records(records, n_boot=1).items()
+                          if name in CONTACT_FIGURES}
+    return summary, outcomes
 
 
 def outcomes_as_rows(outcomes: list[GoalOutcome]) -> list[dict]:

@@ -24,7 +24,7 @@ import numpy as np
 from pets_usd.core.config import JumpSource, check_choice
 from pets_usd.core.errors import ConfigError, InputError, PetsError
 from pets_usd.core.io import check_writable, rollback_on_error
-from pets_usd.core.motion import BEHAVIOURS, JUMP_BEHAVIOURS, Motion, resample
+from pets_usd.core.motion import BEHAVIOURS, JUMP_BEHAVIOURS, REST_BEHAVIOURS, Motion, resample
 from pets_usd.generate.goals import WanderConfig
 from pets_usd.generate.jumps import jump_clip
 from pets_usd.usd.stage import StageFrame
@@ -61,6 +61,9 @@ class GenerateConfig:
         jumps: who plays the planner's jumps: ``"ballistic"`` (the synth's jump, take-off to
             landing: :mod:`pets_usd.generate.jumps`; the model does not land jumps) or ``"model"``
             (the model's own clips, as they come).
+        rest_expert: the checkpoint's rest expert (:func:`pets_usd.model.checkpoint.load_rest_expert`),
+            where it has one, plays the clips the pet spends in a sit, lie or groom it was directed
+            to; False: the model plays them too.
     """
 
     samples: int = 3
@@ -76,6 +79,7 @@ class GenerateConfig:
     wandering: WanderConfig = WanderConfig()
     seam_easing: bool = True
     jumps: JumpSource = "ballistic"
+    rest_expert: bool = True
 
     def __post_init__(self):
         check_choice("jumps", self.jumps, JumpSource)
@@ -140,13 +144,16 @@ def goal_yaw(pose: np.ndarray, goal: np.ndarray, body_scale: float = 1.0) -> flo
     return float(np.arctan2(d[0], d[2]))
 
 
-def model_id(model) -> str:
-    """A short identifier of a checkpoint: the digest of its weights file."""
+def model_id(model, rest_model=None) -> str:
+    """A short identifier of a checkpoint: the digest of its weights file (and its rest expert's, as
+    ``<model>+rests:<expert>``, when one is given)."""
     info = getattr(model, "checkpoint_info", {}) or {}
     path = getattr(model, "checkpoint_path", None)
     if path and os.path.exists(path):
-        return "sha256:" + hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
-    return str(info.get("id", "untrained"))
+        own = "sha256:" + hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    else:
+        own = str(info.get("id", "untrained"))
+    return own if rest_model is None else f"{own}+rests:{model_id(rest_model)}"
 
 
 def load_generator_model(checkpoint: str | None):
@@ -159,6 +166,18 @@ def load_generator_model(checkpoint: str | None):
     model = load_model(path)
     model.checkpoint_path = str(checkpoint_paths(path)[0])
     return model
+
+
+def load_generator_rest_expert(checkpoint: str | None, model):
+    """The rest expert of ``checkpoint`` (or of the shipped default) that goes with its loaded
+    ``model``, or None (a checkpoint given as a file, or a folder without one)."""
+    from pets_usd.model.checkpoint import DEFAULT_CHECKPOINT, REST_EXPERT, load_rest_expert
+
+    path = Path(checkpoint) if checkpoint else DEFAULT_CHECKPOINT
+    expert = load_rest_expert(path, model) if path.is_dir() else None
+    if expert is not None:
+        expert.checkpoint_path = str(path / REST_EXPERT / "model.safetensors")
+    return expert
 
 
 def parse_start(text: str) -> tuple[np.ndarray, float]:
@@ -231,7 +250,7 @@ def _float64_copy(model):
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
                    progress: bool = False, timings: dict | None = None, query=None, goals=None,
                    stride: int | None = None, ease_seams: bool = True, candidates: int | None = None,
-                   jumps: str = "ballistic") -> list[Motion]:
+                   jumps: str = "ballistic", rest_model=None) -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
     Each clip after the first is conditioned on the motion so far (the model's root history and
@@ -264,6 +283,9 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             ``"ballistic"``, the synth's jump from the pose so far to the goal
             (:func:`pets_usd.generate.jumps.jump_clip`, as many frames as the jump takes), or
             ``"model"``, a model clip like any other (:attr:`GenerateConfig.jumps`).
+        rest_model: a model that plays, instead of ``model``, the clips whose goal is labelled
+            ``sit``, ``lie`` or ``groom`` (the planner labels a clip so only once the pet has arrived
+            where it rests): a checkpoint's rest expert (:attr:`GenerateConfig.rest_expert`).
 
     The model's joint angles are the template cat's (at the pet's body scale); a pet whose legs are
     not the template's has them retargeted onto its own legs before any clean-up
@@ -281,6 +303,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     from pets_usd.model.motion_model import relative_steps
 
     model = _float64_copy(model)
+    rest_model = None if rest_model is None else _float64_copy(rest_model)
     cfg = model.cfg
     steps = cfg.num_steps
     keep = chain_stride(cfg, stride)
@@ -338,7 +361,8 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                 inputs["a_prev"] = torch.from_numpy(a_prev)
             if cfg.use_goal:
                 inputs["goal_label"] = torch.tensor(cond["goal_label"])
-            g, a = model.sample(inputs, draws, gen, prefix_steps=prefix if ease_seams else None)
+            resting = rest_model is not None and goal is not None and BEHAVIOURS[label] in REST_BEHAVIOURS
+            g, a = (rest_model if resting else model).sample(inputs, draws, gen, prefix_steps=prefix if ease_seams else None)
             timings["sampling"] += t1 - t0
             timings["model"] += time.perf_counter() - t1
             decoded = cond["start_frame"] @ from_body_units(g.numpy(), cond["body_scale"])  # [K, T+1, 4, 4] world
@@ -465,6 +489,7 @@ def generate(
     model=None,
     direction=None,
     wander: bool = True,
+    rest_model=None,
 ) -> GenerateResult:
     """Generate ``config.samples`` motions of ``pet`` on ``scene`` and write a shot with their layers.
 
@@ -476,7 +501,8 @@ def generate(
         start: ``"X,Y,Z[,YAW]"`` in stage units / degrees, or a tuple of those numbers.
         auto_start: pick a supported start spot (seeded) instead of ``start``.
         force: overwrite existing outputs.
-        model: an already loaded model (default: load ``config.checkpoint``).
+        model: an already loaded model (default: load ``config.checkpoint`` and its rest expert).
+        rest_model: the rest expert that goes with a given ``model`` (None: none).
         direction: a :class:`pets_usd.generate.direction.Direction` (goals, goal prims, behaviours,
             waits); its beats are authored under ``/Shot/Goals``. None: wander (when ``wander``).
         wander: without a direction, the pet picks seeded reachable goals and explores.
@@ -542,7 +568,10 @@ def generate(
     timings["start_check"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    model = model or load_generator_model(config.checkpoint)
+    if model is None:
+        model = load_generator_model(config.checkpoint)
+        rest_model = load_generator_rest_expert(config.checkpoint, model)
+    rest_model = rest_model if config.rest_expert else None
     timings["model_load"] = time.perf_counter() - t0
     fps_scene = stage.GetTimeCodesPerSecond() if stage.HasAuthoredMetadata("timeCodesPerSecond") else model.cfg.fps
     check_request(config.samples, config.seconds, max(fps_scene, model.cfg.fps))  # the layers hold scene-rate frames
@@ -558,11 +587,12 @@ def generate(
     timings["affordances"] = time.perf_counter() - t0
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
                              progress, timings, query if config.contact_cleanup else None, goals=plan.planner,
-                             stride=config.clip_stride, ease_seams=config.seam_easing, jumps=config.jumps)
+                             stride=config.clip_stride, ease_seams=config.seam_easing, jumps=config.jumps,
+                             rest_model=rest_model)
     motions = [resample(m, fps_scene) for m in motions]
 
     t0 = time.perf_counter()
-    mid = model_id(model)
+    mid = model_id(model, rest_model)
     with rollback_on_error() as written:
         for (name, path), motion in zip(anim_paths.items(), motions):
             prov = Provenance(model_id=mid, seed=config.seed, source=relative_asset_path(scene, path), start_pose=start_pose)

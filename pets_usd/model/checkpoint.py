@@ -2,7 +2,10 @@
 
 A checkpoint is the pair ``<name>.safetensors`` + ``<name>.json``; a folder holding
 ``model.safetensors`` + ``model.json`` also names one (the shipped default is
-``pets_usd/checkpoints/default/``).
+``pets_usd/checkpoints/default/``). A checkpoint folder may hold a *rest expert* in its
+:data:`REST_EXPERT` sub-folder: a checkpoint of the same model fine-tuned for settling into the
+rests (sit, lie, groom), which the sampler runs for the clips a pet spends resting where it was
+sent (:func:`load_rest_expert`).
 """
 
 from __future__ import annotations
@@ -162,3 +165,36 @@ def load_default_model(device: str = "cpu"):
     if not (DEFAULT_CHECKPOINT / "model.safetensors").is_file():
         raise PetsError(f"{DEFAULT_CHECKPOINT}: the default checkpoint is not installed")
     return load_model(DEFAULT_CHECKPOINT, device)
+
+
+#: The sub-folder of a checkpoint folder that holds its rest expert.
+REST_EXPERT = "rests"
+#: The config fields a rest expert shares with its checkpoint: those the sampler builds a clip's
+#: conditions and chains the clips with.
+SHARED_FIELDS = ("num_steps", "fps", "num_joints", "num_behaviours", "history_frames", "use_goal", "goal_heading",
+                 "num_bg_points", "num_limb_points", "bg_near_share", "body_units", "joint_rotation", "root_rotation")
+
+
+def load_rest_expert(path: str | os.PathLike, base=None, device: str = "cpu"):
+    """The rest expert of the checkpoint folder ``path`` (its :data:`REST_EXPERT` sub-folder, a
+    checkpoint itself), or None when it has none.
+
+    Args:
+        path: a checkpoint folder (a checkpoint given as a file has no rest expert).
+        base: the model loaded from ``path``; the expert must share its :data:`SHARED_FIELDS`.
+        device: where to load it.
+
+    Raises:
+        InputError: a bad expert checkpoint, or one whose config does not match ``base``'s.
+    """
+    folder = Path(path) / REST_EXPERT
+    if not (folder / "model.safetensors").is_file():
+        return None
+    expert = load_model(folder, device)
+    if base is not None:
+        for name in SHARED_FIELDS:
+            mine, theirs = getattr(expert.cfg, name), getattr(base.cfg, name)
+            if mine != theirs:
+                raise InputError(folder, f"rest expert does not match its checkpoint: {name} {mine!r}, "
+                                         f"the checkpoint's {theirs!r}")
+    return expert

@@ -21,6 +21,10 @@ def test_each_goal_is_scored_and_the_seam_switch_reaches_the_sampler(tmp_path):
     summary, eased = evaluate_goals(room, cat, model, goals=3, seed=0)
     assert summary["goals"] == 3 and len(eased) == 3
     assert {o.behavior for o in eased} <= {"walk", "sit", "lie", "jump_up"}
+    # the motion issue's contact figures over the directed motions (shares of paw-frames and frames)
+    contact = summary["contact"]
+    assert set(contact) == {"stance_within_3cm", "paw_inside_frames", "penetration_cm", "paw_floating_cm"}
+    assert 0.0 <= contact["stance_within_3cm"] <= 1.0 and 0.0 <= contact["paw_inside_frames"] <= 1.0
     _, again = evaluate_goals(room, cat, model, goals=3, seed=0)
     _, own = evaluate_goals(room, cat, model, goals=3, seed=0, seam_easing=False)
     assert [o.distance for o in again] == [o.distance for o in eased]

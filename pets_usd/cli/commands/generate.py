@@ -50,6 +50,9 @@ def _add_goal_arguments(p) -> None:
     g.add_argument("--no-wander", action="store_true", help="without goals, leave the motion to the model (no wandering)")
     from pets_usd.core.config import JumpSource, choices
 
+    g.add_argument("--no-rest-expert", action="store_true",
+                   help="the model itself plays the sits, lies and grooms it is directed to (default: the checkpoint's "
+                        "rest expert, where it has one)")
     # GenerateConfig.jumps' default (tests/cli checks it: importing the config here would slow every --help)
     g.add_argument("--jumps", choices=choices(JumpSource), default="ballistic",
                    help="who plays the route's jumps: ballistic = a ballistic jump from the take-off to the landing "
@@ -94,7 +97,7 @@ def run(args) -> int:
     cfg = GenerateConfig(samples=args.samples, seconds=args.seconds, seed=args.seed, checkpoint=args.checkpoint,
                          time=args.time, use_cache=not args.no_cache,
                          contact_cleanup=not args.no_contact_cleanup, asset_paths=args.asset_paths, wandering=wandering(args),
-                         jumps=args.jumps)
+                         jumps=args.jumps, rest_expert=not args.no_rest_expert)
     result = generate(args.scene, args.pet, args.output, cfg, start=args.start, auto_start=args.auto_start,
                       force=args.force, progress=not args.quiet, direction=_direction(args), wander=not args.no_wander)
     timings = {**result.timings, "total": time.perf_counter() - t0}
