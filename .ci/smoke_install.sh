@@ -63,6 +63,7 @@ smoke() {  # $1: wheel | sdist
     pets-usd template -o cat.usda
     pets-usd validate cat.usda room.usda
     pets-usd generate --scene room.usda --pet cat.usda --auto-start --samples 1 --seconds 1 -o shot.usda --json
+    grep -q 'modelId = "sha256:[0-9a-f]*+rests:sha256:' anim_shot_sample_0.usda  # the rest expert shipped and loaded
     pets-usd render shot.usda -o frames --frames 0:0 --res 64x48 --spp 4 --format png --json
     pets-usd package shot.usda -o shot.usdz
     python -m pytest -q -p no:cacheprovider test_installed.py --pets-usd-update-golden
