@@ -115,5 +115,10 @@ def test_the_config_refuses_an_unknown_jump_source_and_the_cli_default_is_the_co
 
     with pytest.raises(ConfigError, match="jumps 'hop'"):
         GenerateConfig(jumps="hop")
-    args = build_parser().parse_args(["generate", "--scene", "s.usda", "--pet", "c.usda", "--auto-start", "-o", "o.usda"])
-    assert args.jumps == GenerateConfig().jumps
+    command = ["generate", "--scene", "s.usda", "--pet", "c.usda", "--auto-start", "-o", "o.usda"]
+    args = build_parser().parse_args(command)
+    assert args.jumps == GenerateConfig().jumps and args.no_rest_expert is not GenerateConfig().rest_expert
+    args = build_parser().parse_args(command + ["--jumps", "model", "--no-rest-expert"])
+    assert (args.jumps, args.no_rest_expert) == ("model", True)
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(command + ["--jumps", "hop"])
