@@ -39,7 +39,7 @@ SIT_PITCH = 0.5 * 0.287  # radians of nose-up body pitch that read as sitting
 LIE_DROP = 0.5 * LIE_LOWERING  # metres (x body scale) the root sits lower than standing when lying
 
 
-#: The contact figures of :func:`pets_usd.generate.evaluate_scene.summarise_records` reported for directed motions.
+#: The contact figures of :data:`pets_usd.generate.evaluate_scene.SCENE_SUMMARY` reported for directed motions.
 CONTACT_FIGURES = ("stance_within_3cm", "paw_inside_frames", "penetration_cm", "paw_floating_cm")
 
 
@@ -196,7 +196,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
         ``eval-scene`` measures, :func:`~pets_usd.generate.evaluate_scene.measure_motion`).
     """
     from pets_usd.generate.affordances import build_affordances
-    from pets_usd.generate.evaluate_scene import measure_motion, summarise_records
+    from pets_usd.generate.evaluate_scene import SCENE_SUMMARY, measure_motion
     from pets_usd.generate.goals import ARRIVAL_BEHAVIOURS
     from pets_usd.generate.sampling import sample_motions
     from pets_usd.generate.scene_query import SceneQuery
@@ -211,7 +211,8 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
     rng = np.random.default_rng([seed, 0x676F616C])
     from pets_usd.generate.sampling import chain_stride
 
-    clip_s, advance_s = model.cfg.num_steps / model.cfg.fps, chain_stride(model.cfg) / model.cfg.fps
+    stride = chain_stride(model.cfg)
+    clip_s, advance_s = model.cfg.num_steps / model.cfg.fps, stride / model.cfg.fps
     outcomes, records = [], []
     measure_rng = np.random.default_rng([seed, 0x636F6E74])
     starts = query.candidate_starts(max(4, goals // 5), rng)
@@ -240,10 +241,9 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
                                 ease_seams=seam_easing, jumps=jumps, rest_model=rest_model)[0]
         outcomes.append(score_goal(motion, aff.nodes[node], behavior, length, sk, query))
         records.append(measure_motion(f"goal_{k}", motion.root, motion.so3, motion.fps, template, query, mesh, measure_rng,
-                                      chain_stride(model.cfg), model.cfg.num_steps))
+                                      stride, model.cfg.num_steps))
     summary = summarize(outcomes)
-    summary["contact"] = {name: stat["value"] for name, stat in summarise_records(records, n_boot=1).items()
-                          if name in CONTACT_FIGURES}
+    summary["contact"] = {name: SCENE_SUMMARY[name][1](records) for name in CONTACT_FIGURES}
     return summary, outcomes
 
 

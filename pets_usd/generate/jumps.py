@@ -18,8 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pets_usd.core.geometry.rotations import axis_angle_to_matrix, matrix_to_axis_angle, yaw_of
+from pets_usd.core.easing import smoothstep
+from pets_usd.core.geometry.rotations import axis_angle_to_matrix, matrix_to_axis_angle, yaw_matrix, yaw_of
 from pets_usd.core.kinematics.legs import end_sole_offsets, leg_chains, solve_legs
+from pets_usd.core.kinematics.skinning import joint_world_positions
 from pets_usd.core.motion import JUMP_BEHAVIOURS
 
 #: Frames over which a jump eases from the pose the model left (0.27 s at 30 fps, within the
@@ -27,18 +29,10 @@ from pets_usd.core.motion import JUMP_BEHAVIOURS
 EASE_FRAMES = 8
 
 
-def _smoothstep(x: np.ndarray) -> np.ndarray:
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3 - 2 * x)
-
-
 def ground_points(skeleton, pose: np.ndarray, articulation: np.ndarray) -> np.ndarray:
     """World ground points [4, 3] of the legs (:func:`~pets_usd.core.kinematics.legs.leg_chains` order)
     of the pet posed by root ``pose`` [4, 4] and ``articulation`` [J, 3]: each end joint less its sole
     offset, the paw flat under the body's heading."""
-    from pets_usd.core.geometry.rotations import yaw_matrix
-    from pets_usd.core.kinematics.skinning import joint_world_positions
-
     legs = leg_chains(skeleton)
     joints = np.asarray(joint_world_positions(skeleton, articulation[None].astype(np.float64), pose[None]))[0]
     heading = np.asarray(yaw_matrix(np.array(float(yaw_of(pose[:3, :3])))))
@@ -142,7 +136,7 @@ def jump_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, landing: np.
     spine, ground = keys.spine.copy(), keys.feet.copy()
     # ease frames 0..EASE_FRAMES from the given pose: w = 0 at frame 0, 1 from EASE_FRAMES on
     n = min(EASE_FRAMES + 1, len(root))
-    w = _smoothstep(np.arange(n) / EASE_FRAMES)[:, None]
+    w = smoothstep(np.arange(n) / EASE_FRAMES)[:, None]
     turn = np.asarray(matrix_to_axis_angle(pose[:3, :3] @ root[0, :3, :3].T))
     root[:n, :3, :3] = np.asarray(axis_angle_to_matrix((1 - w) * turn[None])) @ root[:n, :3, :3]
     root[:n, :3, 3] += (1 - w) * (pose[:3, 3] - root[0, :3, 3])

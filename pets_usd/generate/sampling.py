@@ -26,7 +26,6 @@ from pets_usd.core.errors import ConfigError, InputError, PetsError
 from pets_usd.core.io import check_writable, rollback_on_error
 from pets_usd.core.motion import BEHAVIOURS, JUMP_BEHAVIOURS, REST_BEHAVIOURS, Motion, resample
 from pets_usd.generate.goals import WanderConfig
-from pets_usd.generate.jumps import jump_clip
 from pets_usd.usd.stage import StageFrame
 
 
@@ -300,6 +299,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     import torch
 
     from pets_usd.data.conditions import ConditionConfig, build_conditions, from_body_units
+    from pets_usd.generate.jumps import jump_clip
     from pets_usd.model.motion_model import relative_steps
 
     model = _float64_copy(model)
@@ -338,53 +338,51 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             goal = goals(s, c, pose) if goals is not None else None
             goal, label, yaw = (tuple(goal) + (None,))[:3] if isinstance(goal, tuple) else (goal, 0, None)
             if jumps == "ballistic" and goal is not None and BEHAVIOURS[label] in JUMP_BEHAVIOURS:
-                world, art = jump_clip(model_skeleton, pose, a0, np.asarray(goal, float), BEHAVIOURS[label], cfg.fps,
-                                       np.random.default_rng(rng.integers(2**62)), query)
-                kept_art = art if source is None else _kept_clip(template.skeleton, source, None, cfg.fps, world, art)[1]
-                roots.append(world[1:])
-                arts.append(kept_art[1:])
-                pose, a0, a_prev, prefix = world[-1], art[-1], art[-2], None
-                frames += len(world) - 1
+                world, jump_art = jump_clip(model_skeleton, pose, a0, np.asarray(goal, float), BEHAVIOURS[label], cfg.fps,
+                                            np.random.default_rng(rng.integers(2**62)), query)
+                art = jump_art if source is None else _kept_clip(template.skeleton, source, None, cfg.fps, world,
+                                                                 jump_art)[1]
+                a0, a_prev, prefix = jump_art[-1], jump_art[-2], None
                 timings["sampling"] += time.perf_counter() - t0
-                if bar:
-                    bar.update(min(len(world) - 1, num_frames - (frames - len(world) + 1)))
-                continue
-            past = np.concatenate(roots)[:-1][-max(cfg.history_frames, 1):]
-            if goal is not None and yaw is None:
-                yaw = goal_yaw(pose, goal, template.skeleton.body_scale)
-            cond = build_conditions(scene, pose, template, cond_cfg, rng, past=past, goal=goal, goal_label=label,
-                                    goal_yaw=yaw)
-            t1 = time.perf_counter()
-            inputs = {k: torch.from_numpy(np.asarray(cond[k], dtype=np.float64)) for k in keys}
-            inputs["a0"] = torch.from_numpy(a0)
-            if cfg.history_frames:
-                inputs["a_prev"] = torch.from_numpy(a_prev)
-            if cfg.use_goal:
-                inputs["goal_label"] = torch.tensor(cond["goal_label"])
-            resting = rest_model is not None and goal is not None and BEHAVIOURS[label] in REST_BEHAVIOURS
-            g, a = (rest_model if resting else model).sample(inputs, draws, gen, prefix_steps=prefix if ease_seams else None)
-            timings["sampling"] += t1 - t0
-            timings["model"] += time.perf_counter() - t1
-            decoded = cond["start_frame"] @ from_body_units(g.numpy(), cond["body_scale"])  # [K, T+1, 4, 4] world
-            worlds = [np.stack([_orthonormal(m) for m in dk[: keep + 1]]) for dk in decoded]
-            kept = functools.partial(_kept_clip, template.skeleton, source, query, cfg.fps)
-            if draws == 1:
-                pick, (world, art, _) = 0, kept(worlds[0], a[0, : keep + 1].numpy())
             else:
-                # where each draw's whole clip ends, against the goal it was given
-                miss = None if goal is None else np.linalg.norm(decoded[:, -1, :3, 3] - np.asarray(goal, float), axis=1)
-                pick, (world, art) = _fewest_paws_inside(worlds, a[:, : keep + 1].numpy(), model_skeleton,
-                                                         template.skeleton, query, kept, miss)
-            g, a = g[pick : pick + 1], a[pick : pick + 1]
-            prefix = relative_steps(g[:, keep:])[0]  # what this clip planned past the seam
-            g, a = g[:, : keep + 1], a[:, : keep + 1]
+                past = np.concatenate(roots)[:-1][-max(cfg.history_frames, 1):]
+                if goal is not None and yaw is None:
+                    yaw = goal_yaw(pose, goal, template.skeleton.body_scale)
+                cond = build_conditions(scene, pose, template, cond_cfg, rng, past=past, goal=goal, goal_label=label,
+                                        goal_yaw=yaw)
+                t1 = time.perf_counter()
+                inputs = {k: torch.from_numpy(np.asarray(cond[k], dtype=np.float64)) for k in keys}
+                inputs["a0"] = torch.from_numpy(a0)
+                if cfg.history_frames:
+                    inputs["a_prev"] = torch.from_numpy(a_prev)
+                if cfg.use_goal:
+                    inputs["goal_label"] = torch.tensor(cond["goal_label"])
+                resting = rest_model is not None and goal is not None and BEHAVIOURS[label] in REST_BEHAVIOURS
+                g, a = (rest_model if resting else model).sample(inputs, draws, gen,
+                                                                 prefix_steps=prefix if ease_seams else None)
+                timings["sampling"] += t1 - t0
+                timings["model"] += time.perf_counter() - t1
+                decoded = cond["start_frame"] @ from_body_units(g.numpy(), cond["body_scale"])  # [K, T+1, 4, 4] world
+                worlds = [np.stack([_orthonormal(m) for m in dk[: keep + 1]]) for dk in decoded]
+                kept = functools.partial(_kept_clip, template.skeleton, source, query, cfg.fps)
+                if draws == 1:
+                    pick, (world, art, _) = 0, kept(worlds[0], a[0, : keep + 1].numpy())
+                else:
+                    # where each draw's whole clip ends, against the goal it was given
+                    miss = (None if goal is None
+                            else np.linalg.norm(decoded[:, -1, :3, 3] - np.asarray(goal, float), axis=1))
+                    pick, (world, art) = _fewest_paws_inside(worlds, a[:, : keep + 1].numpy(), model_skeleton,
+                                                             template.skeleton, query, kept, miss)
+                g, a = g[pick : pick + 1], a[pick : pick + 1]
+                prefix = relative_steps(g[:, keep:])[0]  # what this clip planned past the seam
+                g, a = g[:, : keep + 1], a[:, : keep + 1]
+                a0, a_prev = a[0, -1].numpy(), a[0, -2].numpy()
             roots.append(world[1:])
             arts.append(art[1:])
             pose = _orthonormal(world[-1])
-            a0, a_prev = a[0, -1].numpy(), a[0, -2].numpy()
-            frames += keep
             if bar:
-                bar.update(min(keep, num_frames - (frames - keep)))
+                bar.update(min(len(world) - 1, num_frames - frames))
+            frames += len(world) - 1
         root = np.concatenate(roots)[:num_frames]
         so3 = np.concatenate(arts)[:num_frames]
         motions.append(Motion(cfg.fps, np.stack([_orthonormal(m) for m in root]), so3))
@@ -570,7 +568,7 @@ def generate(
     t0 = time.perf_counter()
     if model is None:
         model = load_generator_model(config.checkpoint)
-        rest_model = load_generator_rest_expert(config.checkpoint, model)
+        rest_model = load_generator_rest_expert(config.checkpoint, model) if config.rest_expert else None
     rest_model = rest_model if config.rest_expert else None
     timings["model_load"] = time.perf_counter() - t0
     fps_scene = stage.GetTimeCodesPerSecond() if stage.HasAuthoredMetadata("timeCodesPerSecond") else model.cfg.fps

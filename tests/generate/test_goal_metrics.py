@@ -3,19 +3,15 @@ shipped checkpoint's quality (the card's goal tables are that)."""
 
 from __future__ import annotations
 
-import torch
 
 from pets_usd.core.species.template import default_cat
 from pets_usd.generate.goal_metrics import evaluate_goals
-from pets_usd.model.config import ModelConfig
-from pets_usd.model.motion_model import MotionModel
+from tests.generate.helpers import small_model
 from tests.generate.test_goals import furnished_stage
 
 
 def test_each_goal_is_scored_and_the_seam_switch_reaches_the_sampler(tmp_path):
-    torch.manual_seed(0)
-    model = MotionModel(ModelConfig(num_steps=16, pointnet_widths=(16, 32), code_dim=32, channels=32, hidden=64,
-                                    time_dim=16)).eval()
+    model = small_model()
     room = furnished_stage(tmp_path / "room.usda")
     cat = default_cat()
     summary, eased = evaluate_goals(room, cat, model, goals=3, seed=0)

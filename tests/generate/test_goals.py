@@ -9,7 +9,6 @@ import sys
 
 import numpy as np
 import pytest
-import torch
 from pxr import Gf, Usd, UsdGeom, Vt
 
 from pets_usd.core.errors import InputError
@@ -20,13 +19,12 @@ from pets_usd.generate.goals import WanderConfig, prim_top
 from pets_usd.generate.sampling import GenerateConfig, generate
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.model.checkpoint import save_model
-from pets_usd.model.config import ModelConfig
-from pets_usd.model.motion_model import MotionModel
 from pets_usd.usd.asset import write_cat_asset
 from pets_usd.usd.scene import read_scene_geometry
 from pets_usd.usd.shot import read_shot_goals
 from pets_usd.usd.stage import StageFrame
 from pets_usd.usd.validate import validate_layer
+from tests.generate.helpers import small_model
 
 # Stage-authored heights are exact in float32 at these magnitudes; 1 mm covers the cm stage's
 # float32 points (300 cm * 6e-8 = 2e-5 cm) with a wide margin.
@@ -80,9 +78,7 @@ def furnished_stage(path, up="Y", mpu=1.0):
 def workdir(tmp_path_factory):
     d = tmp_path_factory.mktemp("goals")
     write_cat_asset(default_cat(), d / "cat.usda")
-    torch.manual_seed(0)
-    save_model(MotionModel(ModelConfig(num_steps=16, pointnet_widths=(16, 32), code_dim=32, channels=32, hidden=64,
-                                       time_dim=16)), d / "ckpt")
+    save_model(small_model(), d / "ckpt")
     return d
 
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 from pxr import Usd
 
 from pets_usd.core.errors import ConfigError
@@ -16,9 +15,8 @@ from pets_usd.core.species.template import default_cat
 from pets_usd.generate.jumps import EASE_FRAMES, jump_clip
 from pets_usd.generate.sampling import GenerateConfig, sample_motions, standing_start
 from pets_usd.generate.scene_query import SceneQuery
-from pets_usd.model.config import ModelConfig
-from pets_usd.model.motion_model import MotionModel
 from pets_usd.usd.scene import read_scene_geometry
+from tests.generate.helpers import small_model
 from tests.generate.test_goals import SOFA, furnished_stage
 
 TOP = SOFA[0][1] + SOFA[1][1] / 2  # 0.45 m
@@ -84,9 +82,7 @@ def test_the_jump_eases_from_a_pose_that_is_not_its_own(sofa_room):
 
 
 def test_the_sampler_plays_the_planners_jump_only_when_asked(sofa_room):
-    torch.manual_seed(0)
-    model = MotionModel(ModelConfig(num_steps=16, pointnet_widths=(16, 32), code_dim=32, channels=32, hidden=64,
-                                    time_dim=16)).eval()
+    model = small_model()
     cat = default_cat()
     query = SceneQuery(sofa_room, cat.skeleton.body_length)
     pose, _ = _start(cat.skeleton)

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 from pxr import Usd, UsdSkel
 
 from pets_usd.core.errors import InputError
@@ -15,30 +14,22 @@ from pets_usd.core.species.template import default_cat
 from pets_usd.generate.sampling import GenerateConfig, chain_stride, generate, sample_motions
 from pets_usd.model.checkpoint import REST_EXPERT, load_model, load_rest_expert, save_model
 from pets_usd.model.config import ModelConfig
-from pets_usd.model.motion_model import MotionModel
 from pets_usd.usd.asset import write_cat_asset
 from pets_usd.usd.scene import read_scene_geometry
 from pets_usd.usd.schema import read_provenance
+from tests.generate.helpers import small_model
 from tests.generate.test_sampling import make_room
-
-SMALL = dict(num_steps=16, pointnet_widths=(16, 32), code_dim=32, channels=32, hidden=64, time_dim=16)
-
 
 def _save(model, folder):
     folder.mkdir(parents=True)
     save_model(model, folder)
 
 
-def _model(seed: int, **overrides) -> MotionModel:
-    torch.manual_seed(seed)
-    return MotionModel(ModelConfig(**{**SMALL, **overrides})).eval()
-
-
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
     d = tmp_path_factory.mktemp("rests")
-    _save(_model(0), d / "ckpt")
-    _save(_model(1, tilt_weight=1.0), d / "ckpt" / REST_EXPERT)  # loss weights may differ
+    _save(small_model(0), d / "ckpt")
+    _save(small_model(1, tilt_weight=1.0), d / "ckpt" / REST_EXPERT)  # loss weights may differ
     write_cat_asset(default_cat(), d / "cat.usda")
     return d
 
@@ -47,10 +38,10 @@ def test_the_rest_expert_loads_from_its_sub_folder_and_must_match(checkpoint, tm
     base = load_model(checkpoint / "ckpt")
     expert = load_rest_expert(checkpoint / "ckpt", base)
     assert expert is not None and expert.cfg.tilt_weight == 1.0
-    _save(_model(0), tmp_path / "plain")
+    _save(small_model(0), tmp_path / "plain")
     assert load_rest_expert(tmp_path / "plain", base) is None
-    _save(_model(0), tmp_path / "odd")
-    _save(_model(1, num_steps=8), tmp_path / "odd" / REST_EXPERT)
+    _save(small_model(0), tmp_path / "odd")
+    _save(small_model(1, num_steps=8), tmp_path / "odd" / REST_EXPERT)
     with pytest.raises(InputError, match="rest expert does not match its checkpoint: num_steps 8, the checkpoint's 16"):
         load_rest_expert(tmp_path / "odd", base)
 

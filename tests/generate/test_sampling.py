@@ -8,26 +8,22 @@ import sys
 
 import numpy as np
 import pytest
-import torch
 from pxr import Gf, Usd, UsdGeom, UsdSkel
 
 from pets_usd.generate.sampling import GenerateConfig, generate
 from pets_usd.model.checkpoint import save_model
-from pets_usd.model.config import ModelConfig
-from pets_usd.model.motion_model import MotionModel
 from pets_usd.core.species.template import default_cat
 from pets_usd.usd.asset import write_cat_asset
 from pets_usd.usd.validate import validate_layer
 from tests.foundation_helpers import usd_skinned_world_points
+from tests.generate.helpers import small_model
 
 
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
     d = tmp_path_factory.mktemp("gen")
     write_cat_asset(default_cat(), d / "cat.usda")
-    torch.manual_seed(0)
-    model = MotionModel(ModelConfig(num_steps=16, pointnet_widths=(16, 32), code_dim=32, channels=32, hidden=64, time_dim=16))
-    save_model(model, d / "ckpt")
+    save_model(small_model(), d / "ckpt")
     return d
 
 
