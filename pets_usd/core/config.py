@@ -34,6 +34,8 @@ Skinning = Literal["dqs", "lbs"]
 Direction = Literal["+x", "-x", "+y", "-y", "+z", "-z"]
 #: Who plays a generated shot's jumps: the synth's ballistic jump, or the motion model.
 JumpSource = Literal["ballistic", "model"]
+#: Who plays a generated shot's lies: the synth's loaf (body lowered onto the surface), or the motion model.
+LieSource = Literal["loaf", "model"]
 
 
 def choices(literal) -> tuple[str, ...]:

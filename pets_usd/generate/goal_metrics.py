@@ -176,7 +176,7 @@ def directed_planner(affordances, node: int, behavior: str, clip_seconds: float,
 
 
 def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_easing: bool = True,
-                   jumps: str = "ballistic", rest_model=None) -> tuple[dict, list[GoalOutcome]]:
+                   jumps: str = "ballistic", rest_model=None, lies: str = "loaf") -> tuple[dict, list[GoalOutcome]]:
     """Sample ``goals`` spots from ``scene``'s affordances, generate toward each from a seeded start, score.
 
     Args:
@@ -188,6 +188,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
         seam_easing: :attr:`~pets_usd.generate.sampling.GenerateConfig.seam_easing`.
         jumps: :attr:`~pets_usd.generate.sampling.GenerateConfig.jumps`.
         rest_model: the model's rest expert (:func:`~pets_usd.generate.sampling.sample_motions`).
+        lies: :attr:`~pets_usd.generate.sampling.GenerateConfig.lies`.
 
     Returns:
         (:func:`summarize` of the outcomes, the outcomes). The summary's ``"contact"`` holds the
@@ -238,7 +239,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
         seconds += 2 * advance_s if behavior in ARRIVAL_BEHAVIOURS else 0.0
         frames = int(round(seconds * model.cfg.fps)) + 1
         motion = sample_motions(model, mesh, template, start, frames, 1, seed + k, query=query, goals=planner,
-                                ease_seams=seam_easing, jumps=jumps, rest_model=rest_model)[0]
+                                ease_seams=seam_easing, jumps=jumps, rest_model=rest_model, lies=lies)[0]
         outcomes.append(score_goal(motion, aff.nodes[node], behavior, length, sk, query))
         records.append(measure_motion(f"goal_{k}", motion.root, motion.so3, motion.fps, template, query, mesh, measure_rng,
                                       stride, model.cfg.num_steps))

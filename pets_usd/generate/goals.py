@@ -30,12 +30,13 @@ from pets_usd.core.motion import BEHAVIOURS
 from pets_usd.generate.affordances import JUMP, Affordances
 from pets_usd.generate.direction import Beat, Direction
 
-__all__ = ["ARRIVAL_BEHAVIOURS", "GoalPlanner", "ResolvedGoal", "ShotPlan", "WanderConfig", "plan_shot", "prim_top",
+__all__ = ["ARRIVAL_BEHAVIOURS", "ARRIVE", "GoalPlanner", "ResolvedGoal", "ShotPlan", "WanderConfig", "plan_shot", "prim_top",
            "resolve_direction"]
 
 WALK_SPEED = 0.75  # m/s for a 0.45 m cat: the middle of the 0.5-1 m/s walk
 TROT_SPEED = 1.4
 ARRIVAL_BEHAVIOURS = ("idle", "sit", "lie", "groom")
+ARRIVE = 0.15  # metres (x body scale) within which a goal counts as reached
 _INSTANCE = re.compile(r"^(?P<path>/.*?)\[(?P<index>\d+)\]$")
 
 
@@ -291,7 +292,7 @@ class GoalPlanner:
     """
 
     def __init__(self, affordances: Affordances, goals: list[ResolvedGoal], clip_seconds: float, body_scale: float = 1.0,
-                 seed: int = 0, wander: bool | None = None, arrive: float = 0.15, advance_seconds: float | None = None,
+                 seed: int = 0, wander: bool | None = None, arrive: float = ARRIVE, advance_seconds: float | None = None,
                  query=None, wandering: WanderConfig = WanderConfig()):
         self.affordances = affordances
         self.query = query

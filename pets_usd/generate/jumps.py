@@ -18,26 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pets_usd.core.easing import smoothstep
-from pets_usd.core.geometry.rotations import axis_angle_to_matrix, matrix_to_axis_angle, yaw_matrix, yaw_of
-from pets_usd.core.kinematics.legs import end_sole_offsets, leg_chains, solve_legs
-from pets_usd.core.kinematics.skinning import joint_world_positions
 from pets_usd.core.motion import JUMP_BEHAVIOURS
+from pets_usd.generate.synth_clips import EASE_FRAMES, builder_at, check_pose, eased_and_solved, ground_points, scene_surface
 
-#: Frames over which a jump eases from the pose the model left (0.27 s at 30 fps, within the
-#: jump's 0.35 s crouch, when the paws stay planted).
-EASE_FRAMES = 8
-
-
-def ground_points(skeleton, pose: np.ndarray, articulation: np.ndarray) -> np.ndarray:
-    """World ground points [4, 3] of the legs (:func:`~pets_usd.core.kinematics.legs.leg_chains` order)
-    of the pet posed by root ``pose`` [4, 4] and ``articulation`` [J, 3]: each end joint less its sole
-    offset, the paw flat under the body's heading."""
-    legs = leg_chains(skeleton)
-    joints = np.asarray(joint_world_positions(skeleton, articulation[None].astype(np.float64), pose[None]))[0]
-    heading = np.asarray(yaw_matrix(np.array(float(yaw_of(pose[:3, :3])))))
-    ends = joints[[leg.end for leg in legs]]
-    return ends - end_sole_offsets(skeleton, legs) @ heading.T
+__all__ = ["EASE_FRAMES", "LANDING_SHIFT", "LANDING_TOLERANCE", "jump_clip", "landing_spot"]
 
 
 #: How far past the planner's landing spot (metres x body scale, in steps of a tenth of it) a jump may
@@ -103,17 +87,12 @@ def jump_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, landing: np.
         >>> np.allclose(root[0], pose), bool(root[:, 1, 3].max() > 0.5), root[-1, [0, 2], 3].round(2).tolist()
         (True, True, [0.0, 0.6])
     """
-    from pets_usd.synth.behaviours import CatRig, ClipBuilder, body_roots
-    from pets_usd.synth.furniture import Surface
-
     if label not in JUMP_BEHAVIOURS:
         raise ValueError(f"jump_clip: label {label!r} is not one of {JUMP_BEHAVIOURS}")
-    pose = np.asarray(pose, dtype=np.float64)
-    articulation = np.asarray(articulation, dtype=np.float64)
+    pose, articulation = check_pose("jump_clip", skeleton, pose, articulation)
     landing = np.asarray(landing, dtype=np.float64)
-    if pose.shape != (4, 4) or articulation.shape != (skeleton.num_joints, 3) or landing.shape != (3,):
-        raise ValueError(f"jump_clip: expected pose [4, 4], articulation [{skeleton.num_joints}, 3], landing [3]; "
-                         f"got {pose.shape}, {articulation.shape}, {landing.shape}")
+    if landing.shape != (3,):
+        raise ValueError(f"jump_clip: expected landing [3], got {landing.shape}")
     feet = ground_points(skeleton, pose, articulation)
     h0, h1 = float(np.median(feet[:, 1])), float(landing[1])
     if query is not None:
@@ -121,31 +100,7 @@ def jump_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, landing: np.
                                      np.array([pose[1, 3], landing[1] + 0.3 * skeleton.body_scale]))
         h0 = float(found[0]) if np.isfinite(found[0]) else h0
         h1 = float(found[1]) if np.isfinite(found[1]) else h1
-
-    def surface(name: str, height: float) -> Surface:
-        return Surface(name, height, (-1e6, -1e6), (1e6, 1e6), "scene")
-
-    yaw = float(yaw_of(pose[:3, :3]))
-    rig = CatRig(skeleton)
+    rig, builder = builder_at(skeleton, pose, feet, h0, fps, rng)
     land_xz = landing[[0, 2]] if query is None else landing_spot(query, rig, pose[[0, 2], 3], landing[[0, 2]], h1)
-    builder = ClipBuilder(rig, rng, surface("take-off", h0), pose[[0, 2], 3], yaw, fps)
-    builder.state.feet = np.c_[feet[:, 0], np.full(4, h0), feet[:, 2]]
-    builder.jump(land_xz, surface("landing", h1), label)
-    keys = builder.keys()
-    root = body_roots(keys)
-    spine, ground = keys.spine.copy(), keys.feet.copy()
-    # ease frames 0..EASE_FRAMES from the given pose: w = 0 at frame 0, 1 from EASE_FRAMES on
-    n = min(EASE_FRAMES + 1, len(root))
-    w = smoothstep(np.arange(n) / EASE_FRAMES)[:, None]
-    turn = np.asarray(matrix_to_axis_angle(pose[:3, :3] @ root[0, :3, :3].T))
-    root[:n, :3, :3] = np.asarray(axis_angle_to_matrix((1 - w) * turn[None])) @ root[:n, :3, :3]
-    root[:n, :3, 3] += (1 - w) * (pose[:3, 3] - root[0, :3, 3])
-    spine[:n] += (1 - w[:, :, None]) * (articulation[None] - spine[:1])
-    ground[:n] += (1 - w[:, :, None]) * (feet[None] - ground[:1])
-    so3 = solve_legs(skeleton, rig.legs, root, spine, ground, keys.paw_rot)
-    # the solved legs bend in their own planes: their angles ease from the given ones too (both put
-    # the end joints on the same ground points at frame 0)
-    legs = [j for leg in rig.legs for j in (leg.upper, leg.middle, leg.end, leg.paw)]
-    so3[:n, legs] = (1 - w[:, :, None]) * articulation[None, legs] + w[:, :, None] * so3[:n, legs]
-    root[0], so3[0] = pose, articulation
-    return root, so3
+    builder.jump(land_xz, scene_surface("landing", h1), label)
+    return eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)

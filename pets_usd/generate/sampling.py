@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pets_usd.core.config import JumpSource, check_choice
+from pets_usd.core.config import JumpSource, LieSource, check_choice
 from pets_usd.core.errors import ConfigError, InputError, PetsError
 from pets_usd.core.io import check_writable, rollback_on_error
 from pets_usd.core.motion import BEHAVIOURS, JUMP_BEHAVIOURS, REST_BEHAVIOURS, Motion, resample
@@ -63,6 +63,9 @@ class GenerateConfig:
         rest_expert: the checkpoint's rest expert (:func:`pets_usd.model.checkpoint.load_rest_expert`),
             where it has one, plays the clips the pet spends in a sit, lie or groom it was directed
             to; False: the model plays them too.
+        lies: who plays the clips the pet spends lying: ``"loaf"`` (the synth's lie, the body lowered
+            onto the surface: :mod:`pets_usd.generate.lying`; the model does not lie down) or
+            ``"model"`` (the model's own clips, the rest expert's where it is on).
     """
 
     samples: int = 3
@@ -79,9 +82,11 @@ class GenerateConfig:
     seam_easing: bool = True
     jumps: JumpSource = "ballistic"
     rest_expert: bool = True
+    lies: LieSource = "loaf"
 
     def __post_init__(self):
         check_choice("jumps", self.jumps, JumpSource)
+        check_choice("lies", self.lies, LieSource)
 
 
 @dataclass
@@ -249,7 +254,7 @@ def _float64_copy(model):
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
                    progress: bool = False, timings: dict | None = None, query=None, goals=None,
                    stride: int | None = None, ease_seams: bool = True, candidates: int | None = None,
-                   jumps: str = "ballistic", rest_model=None) -> list[Motion]:
+                   jumps: str = "ballistic", rest_model=None, lies: str = "loaf") -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
     Each clip after the first is conditioned on the motion so far (the model's root history and
@@ -285,6 +290,10 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         rest_model: a model that plays, instead of ``model``, the clips whose goal is labelled
             ``sit``, ``lie`` or ``groom`` (the planner labels a clip so only once the pet has arrived
             where it rests): a checkpoint's rest expert (:attr:`GenerateConfig.rest_expert`).
+        lies: who plays a clip whose goal is labelled ``lie``: ``"loaf"``, the synth's lie from the
+            pose so far (:func:`pets_usd.generate.lying.lie_frames`, the pet getting up first when
+            the planner moves on), or ``"model"``, a model clip (the rest expert's, if given)
+            (:attr:`GenerateConfig.lies`).
 
     The model's joint angles are the template cat's (at the pet's body scale); a pet whose legs are
     not the template's has them retargeted onto its own legs before any clean-up
@@ -300,6 +309,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
 
     from pets_usd.data.conditions import ConditionConfig, build_conditions, from_body_units
     from pets_usd.generate.jumps import jump_clip
+    from pets_usd.generate.lying import lie_frames
     from pets_usd.model.motion_model import relative_steps
 
     model = _float64_copy(model)
@@ -308,6 +318,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     steps = cfg.num_steps
     keep = chain_stride(cfg, stride)
     check_choice("jumps", jumps, JumpSource)
+    check_choice("lies", lies, LieSource)
     cond_cfg = ConditionConfig(n_bg=cfg.num_bg_points, n_limb=cfg.num_limb_points, body_units=cfg.body_units,
                                history_frames=cfg.history_frames, near_share=cfg.bg_near_share)
     keys = ["p_bg", "p_limb", "d_fg", "g0"] + (["hist"] if cfg.history_frames else []) + (["goal", "goal_mask"] if cfg.use_goal else [])
@@ -332,17 +343,41 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         a_prev = a0
         prefix = None
         frames, c = 1, -1
+        lying = None
+
+        def chained(world: np.ndarray, art: np.ndarray) -> None:
+            nonlocal pose, frames
+            roots.append(world[1:])
+            arts.append(art[1:])
+            pose = _orthonormal(world[-1])
+            if bar:
+                bar.update(max(0, min(len(world) - 1, num_frames - frames)))
+            frames += len(world) - 1
+
+        def played(world: np.ndarray, model_art: np.ndarray) -> None:
+            """Chain a segment played by the synth (a jump, a lie), solved on the model's legs."""
+            nonlocal a0, a_prev, prefix
+            art = model_art if source is None else _kept_clip(template.skeleton, source, None, cfg.fps, world, model_art)[1]
+            a0, a_prev, prefix = model_art[-1], model_art[-2], None
+            chained(world, art)
+
         while frames < num_frames:
             c += 1
             t0 = time.perf_counter()
             goal = goals(s, c, pose) if goals is not None else None
             goal, label, yaw = (tuple(goal) + (None,))[:3] if isinstance(goal, tuple) else (goal, 0, None)
-            if jumps == "ballistic" and goal is not None and BEHAVIOURS[label] in JUMP_BEHAVIOURS:
-                world, jump_art = jump_clip(model_skeleton, pose, a0, np.asarray(goal, float), BEHAVIOURS[label], cfg.fps,
-                                            np.random.default_rng(rng.integers(2**62)), query)
-                art = jump_art if source is None else _kept_clip(template.skeleton, source, None, cfg.fps, world,
-                                                                 jump_art)[1]
-                a0, a_prev, prefix = jump_art[-1], jump_art[-2], None
+            wanted = BEHAVIOURS[label] if goal is not None else None
+            if lying is not None and wanted != "lie":  # get up, then this clip goes on from there
+                played(*lie_frames(model_skeleton, lying, 0, cfg.fps, query, get_up=True))
+                lying = None
+            if jumps == "ballistic" and wanted in JUMP_BEHAVIOURS:
+                played(*jump_clip(model_skeleton, pose, a0, np.asarray(goal, float), wanted, cfg.fps,
+                                  np.random.default_rng(rng.integers(2**62)), query))
+                timings["sampling"] += time.perf_counter() - t0
+            elif lies == "loaf" and wanted == "lie" and (lying := lying or _lie_here(model_skeleton, pose, a0, goal, rng,
+                                                                                  cfg.fps, query, keep)):
+                played(*lie_frames(model_skeleton, lying, keep, cfg.fps, query))
+                lying = lying.after(keep)
                 timings["sampling"] += time.perf_counter() - t0
             else:
                 past = np.concatenate(roots)[:-1][-max(cfg.history_frames, 1):]
@@ -377,12 +412,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                 prefix = relative_steps(g[:, keep:])[0]  # what this clip planned past the seam
                 g, a = g[:, : keep + 1], a[:, : keep + 1]
                 a0, a_prev = a[0, -1].numpy(), a[0, -2].numpy()
-            roots.append(world[1:])
-            arts.append(art[1:])
-            pose = _orthonormal(world[-1])
-            if bar:
-                bar.update(min(len(world) - 1, num_frames - frames))
-            frames += len(world) - 1
+                chained(world, art)
         root = np.concatenate(roots)[:num_frames]
         so3 = np.concatenate(arts)[:num_frames]
         motions.append(Motion(cfg.fps, np.stack([_orthonormal(m) for m in root]), so3))
@@ -447,6 +477,26 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
         if count == 0:
             break
     return best[1], best[2]
+
+
+def _lie_here(skeleton, pose: np.ndarray, articulation: np.ndarray, goal, rng: np.random.Generator, fps: float, query,
+              frames: int):
+    """A :class:`~pets_usd.generate.lying.LieEpisode` from ``pose``, or None where the pet should not lie
+    down yet: farther than the planner's arrival distance from ``goal`` [3] (the clip walks on towards
+    it), or with a paw of the lowered body inside furniture ``frames`` on (an edge it stands at)."""
+    from pets_usd.generate.evaluate_scene import paws_inside
+    from pets_usd.generate.goals import ARRIVE
+    from pets_usd.generate.lying import LieEpisode, lie_frames
+    from pets_usd.model.locomotion import paw_positions
+
+    if np.hypot(*(pose[[0, 2], 3] - np.asarray(goal, float)[[0, 2]])) > ARRIVE * skeleton.body_scale:
+        return None
+    episode = LieEpisode(pose, articulation, int(rng.integers(2**62)))
+    if query is not None:
+        root, so3 = lie_frames(skeleton, episode, frames, fps, query)
+        if paws_inside(query, paw_positions(root[-1:], so3[-1:], skeleton)).any():
+            return None
+    return episode
 
 
 def standing_start(skeleton, start_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -586,7 +636,7 @@ def generate(
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
                              progress, timings, query if config.contact_cleanup else None, goals=plan.planner,
                              stride=config.clip_stride, ease_seams=config.seam_easing, jumps=config.jumps,
-                             rest_model=rest_model)
+                             rest_model=rest_model, lies=config.lies)
     motions = [resample(m, fps_scene) for m in motions]
 
     t0 = time.perf_counter()

@@ -29,6 +29,8 @@ from pets_usd.core.physics import GRAVITY as G
 
 WALK_TWIST = 1.3  # radians a cat turns into a path while setting off (more: it turns in place first)
 SIT_TAIL_LIFT = 0.2  # radians the tail is raised above the body line when sitting
+LIE_DOWN_S = 0.8  # seconds a lie takes to lower the body onto the surface
+LIE_UP_S = 0.7  # seconds it takes to get up again
 
 
 def _smooth(s):
@@ -359,7 +361,7 @@ class ClipBuilder:
 
     def lie(self, seconds: float) -> None:
         """Lie down in a loaf (body lowered onto the surface, legs folded), hold, get up."""
-        n_in, n_out = self._frames(0.8), self._frames(0.7)
+        n_in, n_out = self._frames(LIE_DOWN_S), self._frames(LIE_UP_S)
         n_hold = self._frames(seconds)
         n = n_in + n_hold + n_out
         i = np.arange(n)

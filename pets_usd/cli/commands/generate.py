@@ -48,7 +48,7 @@ def _add_goal_arguments(p) -> None:
     g.add_argument("--shot-goals", metavar="SHOT", help="regenerate toward the /Shot/Goals of an earlier shot (e.g. after moving them); "
                    "to replace that shot, give it as -o too with --force")
     g.add_argument("--no-wander", action="store_true", help="without goals, leave the motion to the model (no wandering)")
-    from pets_usd.core.config import JumpSource, choices
+    from pets_usd.core.config import JumpSource, LieSource, choices
 
     g.add_argument("--no-rest-expert", action="store_true",
                    help="the model itself plays the sits, lies and grooms it is directed to (default: the checkpoint's "
@@ -57,6 +57,11 @@ def _add_goal_arguments(p) -> None:
     g.add_argument("--jumps", choices=choices(JumpSource), default="ballistic",
                    help="who plays the route's jumps: ballistic = a ballistic jump from the take-off to the landing "
                         "(the model does not land jumps), model = the motion model's own clips (default ballistic)")
+    # GenerateConfig.lies' default (checked as --jumps' is)
+    g.add_argument("--lies", choices=choices(LieSource), default="loaf",
+                   help="who plays the lies: loaf = the body lowered onto the surface, legs folded, and up again when "
+                        "the pet moves on (the model does not lie down), model = the motion model's own clips "
+                        "(default loaf)")
     add_wandering(g)
 
 
@@ -97,7 +102,7 @@ def run(args) -> int:
     cfg = GenerateConfig(samples=args.samples, seconds=args.seconds, seed=args.seed, checkpoint=args.checkpoint,
                          time=args.time, use_cache=not args.no_cache,
                          contact_cleanup=not args.no_contact_cleanup, asset_paths=args.asset_paths, wandering=wandering(args),
-                         jumps=args.jumps, rest_expert=not args.no_rest_expert)
+                         jumps=args.jumps, rest_expert=not args.no_rest_expert, lies=args.lies)
     result = generate(args.scene, args.pet, args.output, cfg, start=args.start, auto_start=args.auto_start,
                       force=args.force, progress=not args.quiet, direction=_direction(args), wander=not args.no_wander)
     timings = {**result.timings, "total": time.perf_counter() - t0}

@@ -1,0 +1,96 @@
+"""Lies in generated motion: the synth's loaf, played from the pet's pose where it was directed to lie.
+
+The motion model does not lie down: the shipped rest expert lowers the body 2-3.4 cm of the
+synth's 8.5 cm (lying reads from half of it), raw or cleaned, and even its posterior reconstructs
+1.3-2.2 cm of the 4.1 cm its held-out lie windows drop (session 15). A lie is a posture the surface
+fixes, so a clip the goal planner labels ``lie`` is played by
+:meth:`pets_usd.synth.behaviours.ClipBuilder.lie`, the lie the training corpus was made with: the
+body lowered :data:`~pets_usd.core.kinematics.legs.LIE_LOWERING` onto the surface under the pet over
+:data:`~pets_usd.synth.behaviours.LIE_DOWN_S`, the legs folded by the same leg solve, the tail's
+slow sway; when the planner moves on, the pet gets up over
+:data:`~pets_usd.synth.behaviours.LIE_UP_S` before the model takes over again.
+
+A lie spans chained clips: a :class:`LieEpisode` remembers the pose it started from and how many
+frames have been played, and each clip's frames are cut from the same lie built again one clip
+longer, so consecutive clips join exactly.
+
+Conventions: canonical frame (Y up, metres); poses [4, 4] canonical -> world; joint angles
+[J, 3] axis-angle in the skeleton's joint order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from pets_usd.generate.synth_clips import builder_at, check_pose, eased_and_solved, ground_points
+
+__all__ = ["LieEpisode", "lie_frames"]
+
+
+@dataclass(frozen=True)
+class LieEpisode:
+    """A lie being played.
+
+    Attributes:
+        pose: root pose [4, 4] it started from (the model's last frame).
+        articulation: joint angles [J, 3] it started from.
+        seed: seeds the builder (the tail's sway phase), the same for every clip of the lie.
+        played: frames played so far after the first (0: the pet is about to lie down).
+    """
+
+    pose: np.ndarray
+    articulation: np.ndarray
+    seed: int
+    played: int = 0
+
+    def after(self, frames: int) -> "LieEpisode":
+        return replace(self, played=self.played + int(frames))
+
+
+def lie_frames(skeleton, episode: LieEpisode, count: int, fps: float, query=None,
+               get_up: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The next frames of a lie: (root poses [F + 1, 4, 4], joint angles [F + 1, J, 3]), frame 0 the
+    last frame played (the episode's start pose when none has been).
+
+    Args:
+        skeleton: the skeleton whose angles are solved (the model's).
+        episode: the lie so far.
+        count: frames to add while lying (F = ``count``); ignored with ``get_up``.
+        fps: frame rate.
+        query: a :class:`~pets_usd.generate.scene_query.SceneQuery`: the pet lies on the scene's
+            surface under it (None: at its paws' height).
+        get_up: the frames that stand the pet up from where the lie has got to (F: the get-up's).
+
+    Example:
+        >>> from pets_usd.core.species.template import default_cat
+        >>> from pets_usd.generate.sampling import standing_start
+        >>> sk = default_cat().skeleton
+        >>> pose, a0 = standing_start(sk, np.eye(4))
+        >>> lie = LieEpisode(pose, a0, seed=0)
+        >>> root, so3 = lie_frames(sk, lie, 48, 30.0)
+        >>> np.allclose(root[0], pose), len(root), round(float(pose[1, 3] - root[-1, 1, 3]), 3)
+        (True, 49, 0.085)
+        >>> up, _ = lie_frames(sk, lie.after(48), 0, 30.0, get_up=True)
+        >>> np.allclose(up[0], root[-1]), np.allclose(up[-1, :3, 3], pose[:3, 3], atol=1e-6)
+        (True, True)
+    """
+    from pets_usd.synth.behaviours import LIE_DOWN_S
+
+    pose, articulation = check_pose("lie_frames", skeleton, episode.pose, episode.articulation)
+    feet = ground_points(skeleton, pose, articulation)
+    height = float(np.median(feet[:, 1]))
+    if query is not None:
+        # searched from above the paws (a root's origin can lie below its surface: the crouch)
+        found = query.support_height(pose[None, [0, 2], 3], np.array([height + 0.1 * skeleton.body_scale]))[0]
+        height = float(found) if np.isfinite(found) else height
+    rig, builder = builder_at(skeleton, pose, feet, height, fps, np.random.default_rng(episode.seed))
+    down = max(2, int(round(LIE_DOWN_S * fps)))
+    start = episode.played
+    # the hold ends past this clip while lying; at the frame reached when getting up
+    hold = max(2, start + 1 - down) if get_up else max(2, start + int(count))
+    builder.lie(hold / fps)
+    root, so3 = eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)
+    stop = len(root) if get_up else start + int(count) + 1
+    return root[start:stop], so3[start:stop]

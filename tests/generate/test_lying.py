@@ -1,0 +1,172 @@
+"""The synth's lie the sampler plays where the planner asks for one: the body lowered onto the surface
+under the pet (a sofa's top, not the floor beneath it), clips that join exactly, a get-up before the
+model walks on, and the model's own clips only when ``lies="model"`` or where the pet is not there yet."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pxr import Usd
+
+from pets_usd.core.errors import ConfigError
+from pets_usd.core.kinematics.legs import LIE_LOWERING, STAND_CROUCH
+from pets_usd.core.kinematics.skinning import joint_world_positions
+from pets_usd.core.motion import BEHAVIOURS
+from pets_usd.core.species.template import default_cat
+from pets_usd.generate.evaluate_scene import paws_inside
+from pets_usd.generate.goal_metrics import behaviour_at_end
+from pets_usd.generate.lying import LieEpisode, lie_frames
+from pets_usd.generate.sampling import GenerateConfig, sample_motions, standing_start
+from pets_usd.generate.scene_query import SceneQuery
+from pets_usd.generate.synth_clips import EASE_FRAMES
+from pets_usd.model.locomotion import paw_positions
+from pets_usd.synth.behaviours import LIE_DOWN_S, LIE_UP_S
+from pets_usd.usd.scene import read_scene_geometry
+from tests.generate.helpers import small_model
+from tests.generate.test_goals import SOFA, furnished_stage
+
+TOP = SOFA[0][1] + SOFA[1][1] / 2  # 0.45 m
+FPS = 30.0
+# the legs are solved analytically onto the surface: soles within 1 mm of it
+SOLE_TOL = 1e-3
+# the 8 eased frames lower the body 1.5 cm while the leg angles blend two solutions: a few mm
+EASE_SOLE_TOL = 3e-3
+
+
+@pytest.fixture(scope="module")
+def sofa_room(tmp_path_factory):
+    path = furnished_stage(tmp_path_factory.mktemp("lying") / "room.usda")
+    return read_scene_geometry(Usd.Stage.Open(str(path)))
+
+
+def _soles(sk, root, so3):
+    joints = np.asarray(joint_world_positions(sk, so3, root))
+    paws = list(sk.paw_joints)
+    return joints[:, paws, 1] - sk.rest_positions[paws, 1]
+
+
+def _standing(sk, x, y, z):
+    pose = np.eye(4)
+    pose[:3, 3] = (x, y, z)
+    return standing_start(sk, pose)
+
+
+def test_a_lie_on_a_top_lowers_the_body_onto_it_and_its_clips_join(sofa_room):
+    """On the sofa the body goes down LIE_LOWERING onto the top (0.45 m), soles on the top, over
+    LIE_DOWN_S; the next clip starts on the frame the last one ended on. The surface is searched
+    from above the paws: searched from the root (which stands below its surface by the crouch) it
+    found the floor, and the cat sank 0.45 m into the sofa."""
+    sk = default_cat().skeleton
+    query = SceneQuery(sofa_room, sk.body_length)
+    pose, a0 = _standing(sk, SOFA[0][0], TOP, 0.0)
+    lie = LieEpisode(pose, a0, seed=3)
+    root, so3 = lie_frames(sk, lie, 48, FPS, query)
+    np.testing.assert_allclose(root[0], pose)
+    np.testing.assert_allclose(so3[0], a0)
+    assert len(root) == 49
+    down = int(round(LIE_DOWN_S * FPS))
+    np.testing.assert_allclose(root[down:, 1, 3], TOP - (STAND_CROUCH + LIE_LOWERING) * sk.body_scale, atol=1e-9)
+    soles = _soles(sk, root, so3)
+    np.testing.assert_allclose(soles[EASE_FRAMES:], TOP, atol=SOLE_TOL)
+    # while easing, the leg angles blend the given ones with the solved ones (both on the top at
+    # frame 0): off it by under EASE_SOLE_TOL
+    np.testing.assert_allclose(soles[:EASE_FRAMES], TOP, atol=EASE_SOLE_TOL)
+    more, more_so3 = lie_frames(sk, lie.after(48), 48, FPS, query)
+    np.testing.assert_allclose(more[0], root[-1], atol=1e-12)
+    np.testing.assert_allclose(more_so3[0], so3[-1], atol=1e-12)
+
+
+def test_getting_up_goes_on_from_where_the_lie_got_to_and_ends_standing(sofa_room):
+    sk = default_cat().skeleton
+    query = SceneQuery(sofa_room, sk.body_length)
+    pose, a0 = _standing(sk, 0.0, 0.0, -1.0)
+    lie = LieEpisode(pose, a0, seed=1)
+    root, so3 = lie_frames(sk, lie, 96, FPS, query)
+    up, up_so3 = lie_frames(sk, lie.after(96), 0, FPS, query, get_up=True)
+    np.testing.assert_allclose(up[0], root[-1], atol=1e-12)
+    np.testing.assert_allclose(up_so3[0], so3[-1], atol=1e-12)
+    assert len(up) - 1 == int(round(LIE_UP_S * FPS))
+    np.testing.assert_allclose(up[-1, :3, 3], pose[:3, 3], atol=1e-9)  # standing where it lay down
+    np.testing.assert_allclose(_soles(sk, up, up_so3), 0.0, atol=SOLE_TOL)
+
+
+def _planner_lying_at(spot, lie_clips):
+    def planner(sample, clip, root_pose):
+        return spot, BEHAVIOURS.index("lie" if clip < lie_clips else "walk")
+    return planner
+
+
+def test_the_sampler_lies_where_it_is_asked_and_gets_up_when_the_planner_moves_on(sofa_room):
+    """Three lie clips, then walk clips to the same spot: the motion reads as a lie at the end of the
+    lie (with an untrained model, which does not lower the body, it does not), and the get-up ends
+    at the standing height before the model goes on."""
+    model = small_model()
+    cat = default_cat()
+    sk = cat.skeleton
+    query = SceneQuery(sofa_room, sk.body_length)
+    pose, _ = _standing(sk, 0.0, 0.0, -1.0)
+    spot = pose[:3, 3].copy()
+    keep = 12  # chain_stride of the small model's 16 steps
+    lay = 3 * keep + 1  # longer than the lowering, so the get-up starts from the full lie
+    frames = lay + int(round(LIE_UP_S * FPS)) + 2 * keep
+    loaf = sample_motions(model, sofa_room, cat, pose, frames, 1, 0, query=query, goals=_planner_lying_at(spot, 3))[0]
+    own = sample_motions(model, sofa_room, cat, pose, frames, 1, 0, query=query, goals=_planner_lying_at(spot, 3),
+                         lies="model")[0]
+    assert loaf.num_frames == own.num_frames == frames
+    assert behaviour_at_end(_head(loaf, lay), sk, query, window=0.3) == "lie"
+    assert behaviour_at_end(_head(own, lay), sk, query, window=0.3) != "lie"
+    standing = pose[1, 3]
+    up = lay - 1 + int(round(LIE_UP_S * FPS))
+    assert loaf.root[up, 1, 3] == pytest.approx(standing, abs=1e-9)
+    with pytest.raises(ConfigError, match="lies"):
+        sample_motions(model, sofa_room, cat, pose, frames, 1, 0, goals=_planner_lying_at(spot, 3), lies="nap")
+
+
+def _head(motion, frames):
+    from pets_usd.core.motion import Motion
+
+    return Motion(motion.fps, motion.root[:frames], motion.so3[:frames])
+
+
+def test_a_pet_not_yet_at_its_spot_walks_on_instead_of_lying(sofa_room):
+    """The planner labels a clip ``lie`` once it counts the pet arrived, which includes running out of
+    clips; a lie farther than the arrival distance from its spot would freeze the pet short of it."""
+    model = small_model()
+    cat = default_cat()
+    query = SceneQuery(sofa_room, cat.skeleton.body_length)
+    pose, _ = _standing(cat.skeleton, 0.0, 0.0, -1.0)
+    far = pose[:3, 3] + np.array([0.6, 0.0, 0.0])
+    m = sample_motions(model, sofa_room, cat, pose, 25, 1, 0, query=query, goals=_planner_lying_at(far, 9))[0]
+    assert behaviour_at_end(m, cat.skeleton, query, window=0.3) != "lie"
+
+
+def test_the_config_refuses_an_unknown_lie_source_and_the_cli_default_is_the_configs():
+    from pets_usd.cli.main import build_parser
+
+    with pytest.raises(ConfigError, match="lies 'nap'"):
+        GenerateConfig(lies="nap")
+    command = ["generate", "--scene", "s.usda", "--pet", "c.usda", "--auto-start", "-o", "o.usda"]
+    assert build_parser().parse_args(command).lies == GenerateConfig().lies
+    assert build_parser().parse_args(command + ["--lies", "model"]).lies == "model"
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(command + ["--lies", "nap"])
+
+
+def test_a_pet_with_a_paw_in_furniture_does_not_lie_down_there(sofa_room):
+    """Standing against the sofa's side with its forepaws in the sofa's box, a lie would hold them there
+    for every frame it lasts (96 frames of one procedural goal, session 16): the model plays on."""
+    model = small_model()
+    cat = default_cat()
+    sk = cat.skeleton
+    query = SceneQuery(sofa_room, sk.body_length)
+    pose = np.eye(4)
+    pose[:3, :3] = [[0, 0, 1], [0, 1, 0], [-1, 0, 0]]  # facing +X, the sofa's side (x = 0.7) ahead
+    pose[:3, 3] = (SOFA[0][0] - SOFA[1][0] / 2 - 0.12, 0.0, 0.0)
+    start, a0 = standing_start(sk, pose)
+    assert paws_inside(query, paw_positions(start[None], a0[None], sk)).any()  # the set-up: a paw in the sofa
+    clear = start.copy()
+    clear[0, 3] -= 0.3
+    for where, lies in ((start, False), (clear, True)):
+        m = sample_motions(model, sofa_room, cat, where, 37, 1, 0, query=query,
+                           goals=_planner_lying_at(where[:3, 3].copy(), 9))[0]
+        assert (behaviour_at_end(m, sk, query, window=0.3) == "lie") is lies
