@@ -14,7 +14,9 @@ did a jump land on the top surface?
 :func:`evaluate_goals` samples goals from a scene's affordances, generates toward each with a model
 and scores them; the lead runs it on the goal-conditioned checkpoint. Each goal is directed as
 ``generate --goal X,Y,Z --behavior B`` directs it (jumps on the route, waypoints kept in sight), in a
-shot long enough to walk the route at 0.75 m/s and, for an arrival behaviour (sit, lie), to settle.
+shot long enough to walk the route at 0.75 m/s with a clip for each jump (the planner gives each
+jump a clip of its own; until session 16 a jump counted as walking its length), two clips more to set
+off and arrive, and, for an arrival behaviour (sit, lie), two to settle.
 """
 
 from __future__ import annotations
@@ -198,7 +200,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
     """
     from pets_usd.generate.affordances import build_affordances
     from pets_usd.generate.evaluate_scene import SCENE_SUMMARY, measure_motion
-    from pets_usd.generate.goals import ARRIVAL_BEHAVIOURS
+    from pets_usd.generate.goals import ARRIVAL_BEHAVIOURS, WALK_SPEED, route_seconds
     from pets_usd.generate.sampling import sample_motions
     from pets_usd.generate.scene_query import SceneQuery
     from pets_usd.usd.asset import open_stage
@@ -234,8 +236,9 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
         c, sn = np.cos(st[3]), np.sin(st[3])
         start[:3, :3] = [[c, 0, sn], [0, 1, 0], [-sn, 0, c]]
         start[:3, 3] = st[:3]
-        # the walk at 0.75 m/s (x body scale) and two clips more, then two clips to settle into an arrival behaviour
-        seconds = max(3 * clip_s, length / (0.75 * sk.body_scale) + 2 * clip_s)
+        # the walk at 0.75 m/s (x body scale), a clip for each jump, and two clips more, then two clips to
+        # settle into an arrival behaviour
+        seconds = max(3 * clip_s, route_seconds(aff, route, WALK_SPEED * sk.body_scale, advance_s) + 2 * clip_s)
         seconds += 2 * advance_s if behavior in ARRIVAL_BEHAVIOURS else 0.0
         frames = int(round(seconds * model.cfg.fps)) + 1
         motion = sample_motions(model, mesh, template, start, frames, 1, seed + k, query=query, goals=planner,

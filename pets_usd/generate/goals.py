@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -31,13 +31,38 @@ from pets_usd.generate.affordances import JUMP, Affordances
 from pets_usd.generate.direction import Beat, Direction
 
 __all__ = ["ARRIVAL_BEHAVIOURS", "ARRIVE", "GoalPlanner", "ResolvedGoal", "ShotPlan", "WanderConfig", "plan_shot", "prim_top",
-           "resolve_direction"]
+           "resolve_direction", "route_seconds"]
 
 WALK_SPEED = 0.75  # m/s for a 0.45 m cat: the middle of the 0.5-1 m/s walk
 TROT_SPEED = 1.4
 ARRIVAL_BEHAVIOURS = ("idle", "sit", "lie", "groom")
 ARRIVE = 0.15  # metres (x body scale) within which a goal counts as reached
+#: How far (metres x body scale) the planner may move a goal's spot so the pet stands on it with its
+#: whole footprint (:meth:`GoalPlanner._footing`): half the arrival distance, so a pet at the moved spot
+#: is still at the goal.
+FOOTING_SHIFT = 0.5 * ARRIVE
 _INSTANCE = re.compile(r"^(?P<path>/.*?)\[(?P<index>\d+)\]$")
+
+
+def route_seconds(affordances: Affordances, route: list[int], speed: float, jump_seconds: float) -> float:
+    """Seconds along a node ``route``: its walk steps at ``speed`` (m/s), and ``jump_seconds`` for each
+    jump (the planner gives a jump a clip of its own, whatever its length).
+
+    Example:
+        >>> from pets_usd.generate.affordances import build_affordances
+        >>> from pets_usd.generate.scene_query import SceneQuery
+        >>> from pets_usd.usd.scene import SceneMesh
+        >>> floor = SceneMesh(np.array([[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1.0]]), np.array([[0, 2, 1], [0, 3, 2]]))
+        >>> aff = build_affordances(SceneQuery(floor, 0.45))
+        >>> route = aff.route(aff.nearest_node(np.array([-0.5, 0, 0])), aff.nearest_node(np.array([0.5, 0, 0])))
+        >>> round(route_seconds(aff, route, 0.5, 1.6), 1)
+        2.0
+    """
+    if len(route) < 2:
+        return 0.0
+    steps = np.linalg.norm(np.diff(affordances.nodes[route], axis=0), axis=1)
+    jumps = affordances.route_edge_kinds(route) == JUMP
+    return float(steps[~jumps].sum() / speed + jumps.sum() * jump_seconds)
 
 
 @dataclass(frozen=True)
@@ -360,11 +385,14 @@ class GoalPlanner:
                 self._advance(st)
                 continue
             if not st.arrived:
+                if st.budget is None and self.query is not None:
+                    g = st.goals[st.beat] = self._footing(pos, g)
                 dist = float(np.linalg.norm(pos - g.position))
                 if st.budget is None:
                     route = self._route(pos, g)
-                    length = self.affordances.route_length(route) if route else dist
-                    st.budget = math.ceil(length / (self._speed(beat.behavior) * self.advance_seconds)) + 3
+                    seconds = (route_seconds(self.affordances, route, self._speed(beat.behavior), self.advance_seconds)
+                               if route else dist / self._speed(beat.behavior))
+                    st.budget = math.ceil(seconds / self.advance_seconds) + 3
                 if dist > self.arrive and st.spent < st.budget:
                     st.spent += 1
                     point, label = self._waypoint(pos, g)
@@ -405,6 +433,7 @@ class GoalPlanner:
         if not route or len(route) < 2:
             return g.position.copy(), gait
         pts = aff.nodes[route]
+        pts[-1] = g.position  # the spot it stops at (:meth:`_footing`)
         kinds = aff.route_edge_kinds(route)
         step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         budget = self._speed(g.beat.behavior) * self.clip_seconds
@@ -418,6 +447,39 @@ class GoalPlanner:
                 return self._in_sight(pos, pts, kinds, budget), gait
             travelled += d
         return self._in_sight(pos, pts, kinds, budget), gait
+
+    def _footing(self, pos: np.ndarray, g: ResolvedGoal) -> ResolvedGoal:
+        """``g`` with its spot moved, by at most :data:`FOOTING_SHIFT`, to the nearest spot where the pet
+        arriving along its route has its whole footprint on the spot's surface
+        (:meth:`~pets_usd.generate.scene_query.SceneQuery.check_start`), when it has not there: a spot
+        at a surface's edge left paws over it, and the clean-up dropped the pet off a seat it had
+        reached. Unchanged where no such spot is near."""
+        route = self._route(pos, g)
+        if g.position is None or not route:
+            return g
+        pts = self.affordances.nodes[route]
+        back = pts[0]
+        for q in pts[::-1]:  # the heading it arrives with: from the route 0.3 m before the spot
+            back = q
+            if np.hypot(*(q[[0, 2]] - g.position[[0, 2]])) >= 0.3 * self.scale:
+                break
+        d = g.position - back
+        if np.hypot(d[0], d[2]) < 1e-6:
+            return g
+        yaw = float(np.arctan2(d[0], d[2]))
+        reach = FOOTING_SHIFT * self.scale
+        grid = np.linspace(-reach, reach, 7)
+        offsets = np.array([(x, z) for x in grid for z in grid if np.hypot(x, z) <= reach + 1e-9])
+        offsets = offsets[np.argsort(np.hypot(offsets[:, 0], offsets[:, 1]), kind="stable")]
+        tol = self.affordances.config.step
+        for dx, dz in offsets:
+            spot = g.position + np.array([dx, 0.0, dz])
+            check = self.query.check_start(spot, yaw)
+            if check.ok and abs(check.support_height - g.position[1]) <= tol:
+                if dx == 0.0 and dz == 0.0:
+                    return g
+                return replace(g, position=np.array([spot[0], check.support_height, spot[2]]))
+        return g
 
     def _landing(self, pts: np.ndarray, kinds, k: int) -> int:
         """The route point a jump from ``pts[k]`` (route step ``k`` a jump) lands on: the farthest

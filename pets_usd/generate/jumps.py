@@ -24,20 +24,26 @@ from pets_usd.generate.synth_clips import EASE_FRAMES, builder_at, check_pose, e
 __all__ = ["EASE_FRAMES", "LANDING_SHIFT", "LANDING_TOLERANCE", "jump_clip", "landing_spot"]
 
 
-#: How far past the planner's landing spot (metres x body scale, in steps of a tenth of it) a jump may
-#: land so that all four paws stand on the landing surface: the affordances' landing spots lie on a
-#: surface's rim, and a cat landing there faces on, its hind paws (0.17 m behind its origin) over the edge.
+#: How far from the planner's landing spot along the jump (metres x body scale, in steps of a tenth of
+#: it, either way) a jump may land so that all four paws stand on the landing surface: the affordances'
+#: landing spots lie on a surface's rim, and a cat landing there faces on, its hind paws (0.17 m behind
+#: its origin) over the edge; a landing the planner moved along the route can leave the forepaws over
+#: a small seat's far edge.
 LANDING_SHIFT = 0.3
+#: How far a paw's toes reach ahead of its ground point (metres x body scale): the template's paw
+#: joints lie 1.6-2.5 cm ahead of their home ground points.
+PAW_LENGTH = 0.03
 #: A paw stands on the landing surface when the scene's surface under it is within this of its height
 #: (metres x body scale).
 LANDING_TOLERANCE = 0.03
 
 
 def landing_spot(query, rig, take_off: np.ndarray, landing: np.ndarray, height: float) -> np.ndarray:
-    """The ground origin (x, z) a jump from ``take_off`` (x, z) towards ``landing`` (x, z) lands on: the
-    first spot from ``landing`` on along the jump's direction, up to :data:`LANDING_SHIFT`, where the
-    cat (``rig``: a :class:`~pets_usd.synth.behaviours.CatRig`) facing that way has all four home paws
-    on the surface at ``height`` (none: ``landing``)."""
+    """The ground origin (x, z) a jump from ``take_off`` (x, z) towards ``landing`` (x, z) lands on: of the
+    spots along the jump's line within :data:`LANDING_SHIFT` of ``landing``, the nearest to it where the
+    cat (``rig``: a :class:`~pets_usd.synth.behaviours.CatRig`) facing that way has all four home paws,
+    toes (:data:`PAW_LENGTH`) included, on the surface at ``height``, farther ones first on a tie
+    (none: the one with the most paws on it, the nearest of those)."""
     from pets_usd.synth.gait import ground_to_world
 
     d = landing - take_off
@@ -47,13 +53,20 @@ def landing_spot(query, rig, take_off: np.ndarray, landing: np.ndarray, height: 
     fwd = d / dist
     yaw = np.array([np.arctan2(fwd[0], fwd[1])])
     s = rig.skeleton.body_scale
-    for shift in np.linspace(0.0, LANDING_SHIFT, 11) * s:
+    steps = np.linspace(0.0, LANDING_SHIFT, 11) * s
+    # each paw's home ground point and its toes, a paw's length ahead
+    feet = np.concatenate([rig.home, rig.home + np.array([0.0, PAW_LENGTH * s])])
+    best, best_count = landing.copy(), -1
+    for shift in [0.0] + [v for step in steps[1:] for v in (step, -step)]:
         spot = landing + shift * fwd
-        paws = ground_to_world(spot[None], yaw, rig.home)[0]  # [4, 2]
-        found = query.support_height(paws, np.full(4, height + LANDING_TOLERANCE * s))
-        if np.all(np.abs(found - height) <= LANDING_TOLERANCE * s):
+        paws = ground_to_world(spot[None], yaw, feet)[0]  # [8, 2]
+        found = query.support_height(paws, np.full(8, height + LANDING_TOLERANCE * s))
+        count = int(np.sum((np.abs(found - height) <= LANDING_TOLERANCE * s).reshape(2, 4).all(0)))
+        if count == 4:
             return spot
-    return landing.copy()
+        if count > best_count:
+            best, best_count = spot, count
+    return best
 
 
 def jump_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, landing: np.ndarray, label: str, fps: float,

@@ -13,9 +13,9 @@ from pxr import Gf, Usd, UsdGeom, Vt
 
 from pets_usd.core.errors import InputError
 from pets_usd.core.species.template import default_cat
-from pets_usd.generate.affordances import build_affordances
-from pets_usd.generate.direction import Direction, direction_from_shot_goals
-from pets_usd.generate.goals import WanderConfig, prim_top
+from pets_usd.generate.affordances import JUMP, build_affordances
+from pets_usd.generate.direction import Beat, Direction, direction_from_shot_goals
+from pets_usd.generate.goals import FOOTING_SHIFT, GoalPlanner, ResolvedGoal, WanderConfig, prim_top, route_seconds
 from pets_usd.generate.sampling import GenerateConfig, generate
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.model.checkpoint import save_model
@@ -321,3 +321,48 @@ def test_wandering_from_a_raised_surface_jumps_down_and_from_the_floor_walks(wor
     root = next(iter(res.motions.values())).root
     standing = root[0, 1, 3] - 0.45  # the standing root height above its surface
     assert abs(root[-1, 1, 3] - standing) < 0.05, (root[0, 1, 3], root[-1, 1, 3])
+
+
+def test_route_seconds_give_each_jump_a_clip_of_its_own(tmp_path):
+    """A route from the floor onto the sofa: its walk steps at the speed given, and each of its jumps
+    (one here) the seconds given for it, whatever the jump edge's length."""
+    _, _, aff = _affordances(furnished_stage(tmp_path / "room.usda"))
+    route = aff.route(aff.nearest_node(np.array([SOFA[0][0], 0.0, -1.5])),
+                      aff.nearest_node(np.array([SOFA[0][0], 0.45, 0.0])))
+    kinds = aff.route_edge_kinds(route)
+    assert int((kinds == JUMP).sum()) == 1
+    steps = np.linalg.norm(np.diff(aff.nodes[route], axis=0), axis=1)
+    walked = float(steps[kinds != JUMP].sum())
+    assert route_seconds(aff, route, 0.5, 0.0) == pytest.approx(walked / 0.5)
+    assert route_seconds(aff, route, 0.5, 1.6) - route_seconds(aff, route, 0.5, 0.0) == pytest.approx(1.6)
+
+
+def test_a_goal_at_a_tops_edge_is_moved_in_until_the_pet_stands_on_it(tmp_path):
+    """A spot 0.1 m from the sofa's end, walked to along the top: facing the end, the pet's forepaws
+    (0.13 m ahead of its origin) and the body's line would stand over the edge, and the clean-up drops
+    a pet whose paws are off a top. The planner moves the spot back, by at most FOOTING_SHIFT, to where
+    the whole footprint stands on the top; a spot in the middle stays where it is."""
+    _, query, aff = _affordances(furnished_stage(tmp_path / "room.usda"))
+    end = SOFA[0][0] + SOFA[1][0] / 2  # x = 2.3
+    on_top = aff.nearest_node(np.array([SOFA[0][0], 0.45, 0.0]))
+    edge = aff.nearest_node(np.array([end - 0.1, 0.45, 0.0]))
+    middle = aff.nearest_node(np.array([SOFA[0][0] + 0.3, 0.45, 0.0]))
+    start = aff.nodes[on_top]
+    for node, moves in ((edge, True), (middle, False)):
+        spot = aff.nodes[node]
+        goal = ResolvedGoal(Beat(tuple(spot), None, "sit"), spot.copy(), int(node), "goal")
+        planner = GoalPlanner(aff, [goal], clip_seconds=64 / 30, query=query)
+        planner(0, 0, _pose_at(start))
+        moved = planner._states[0].goals[0].position
+        shift = float(np.hypot(*(moved - spot)[[0, 2]]))
+        assert (shift > 0) is moves
+        assert shift <= FOOTING_SHIFT + 1e-9
+        assert query.check_start(moved, np.pi / 2).ok  # facing +X, the way it walked
+        assert abs(moved[1] - 0.45) < HEIGHT_TOL
+    assert not query.check_start(aff.nodes[edge], np.pi / 2).ok  # the set-up: the edge spot did not fit
+
+
+def _pose_at(p):
+    pose = np.eye(4)
+    pose[:3, 3] = p
+    return pose

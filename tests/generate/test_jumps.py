@@ -118,3 +118,19 @@ def test_the_config_refuses_an_unknown_jump_source_and_the_cli_default_is_the_co
     assert (args.jumps, args.no_rest_expert) == ("model", True)
     with pytest.raises(SystemExit):
         build_parser().parse_args(command + ["--jumps", "hop"])
+
+
+def test_a_jump_to_near_the_far_edge_lands_back_from_it(sofa_room):
+    """The planner lands a jump as far along the route as the jump reaches, which on a small seat can be
+    near its far edge: landing there facing on, the forepaws (0.13 m ahead) would be over it. The spot
+    moves back along the jump until all four paws stand on the top."""
+    sk = default_cat().skeleton
+    query = SceneQuery(sofa_room, sk.body_length)
+    pose, a0 = _start(sk)
+    far = np.array([SOFA[0][0], TOP, -RIM_Z - 0.05])  # 5 cm from the far edge (z = 0.4)
+    root, so3 = jump_clip(sk, pose, a0, far, "jump_up", 30.0, np.random.default_rng(0), query)
+    paws, soles = _soles(sk, root[-1:], so3[-1:])
+    np.testing.assert_allclose(soles[0], TOP, atol=SOLE_TOL)
+    under = query.support_height(paws[0][:, [0, 2]], np.full(4, TOP + 0.05))
+    np.testing.assert_allclose(under, TOP, atol=SOLE_TOL)
+    assert root[-1, 2, 3] < far[2]  # it moved back
