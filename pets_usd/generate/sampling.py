@@ -407,7 +407,8 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                     miss = (None if goal is None
                             else np.linalg.norm(decoded[:, -1, :3, 3] - np.asarray(goal, float), axis=1))
                     pick, (world, art) = _fewest_paws_inside(worlds, a[:, : keep + 1].numpy(), model_skeleton,
-                                                             template.skeleton, query, kept, miss)
+                                                             template.skeleton, query, kept, miss,
+                                                             may_drop=wanted == "jump_down")
                 g, a = g[pick : pick + 1], a[pick : pick + 1]
                 prefix = relative_steps(g[:, keep:])[0]  # what this clip planned past the seam
                 g, a = g[:, : keep + 1], a[:, : keep + 1]
@@ -421,6 +422,9 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     return motions
 
 
+#: How far (metres x body scale) a chained clip's root may end below where it started before the clip
+#: counts as walking off its surface: twice the affordances' walkable step.
+FALL_DROP = 0.12
 #: Latent draws per chained clip when the scene is checked (the clean-up is on): the raw model's
 #: paws go inside furniture in about a quarter of frames (eval-scene, session 5), so of 4 draws
 #: one usually keeps clear; 4 draws cost 4 rows of one batched model call.
@@ -447,7 +451,7 @@ def _kept_clip(skeleton, source, query, fps: float, world: np.ndarray, art: np.n
 
 
 def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skeleton, skeleton, query,
-                        kept, miss: np.ndarray | None = None) -> tuple[int, tuple[np.ndarray, np.ndarray]]:
+                        kept, miss: np.ndarray | None = None, may_drop: bool = True) -> tuple[int, tuple[np.ndarray, np.ndarray]]:
     """The candidate clip (root poses [K][F, 4, 4], the model's joint angles arts [K, F, J, 3]) whose kept
     motion (``kept(world, art)`` -> (root, joint angles, inside paws or None), :func:`_kept_clip`: on the
     pet's legs, after the clean-up) has a paw of ``skeleton`` inside furniture
@@ -460,6 +464,9 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
     the earlier in the ranking), so a clip in open space costs one clean-up.
     Scoring the raw paws alone left paws in furniture that the clean-up and the pet's own legs put
     there (bedroom, 3 x 6 s: rigged stretch cat 4.6 % of frames, 1.3 % scored on the kept motion).
+    Unless ``may_drop`` (a clip planned to jump down), a kept clip whose root ends more than
+    :data:`FALL_DROP` lower than it started has walked off its surface, which the clean-up turns
+    into a fall: it ranks after every clip that did not.
     """
     from pets_usd.generate.evaluate_scene import paws_inside
     from pets_usd.model.locomotion import paw_positions
@@ -472,6 +479,8 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
         if inside is None:
             inside = paws_inside(query, paw_positions(world, art, skeleton))
         count = int(inside.any(1).sum())
+        if not may_drop and world[0, 1, 3] - world[-1, 1, 3] > FALL_DROP * skeleton.body_scale:
+            count += len(world)  # it walked off its surface: worse than a paw inside in every frame
         if best is None or count < best[0]:
             best = (count, int(k), (world, art))
         if count == 0:

@@ -202,6 +202,48 @@ def test_of_the_latent_draws_the_clip_clear_of_furniture_is_chained():
     assert _fewest_paws_inside([beside, beside], arts, sk, sk, query, kept)[0] == 0
 
 
+def test_of_the_latent_draws_one_that_walks_off_its_surface_is_kept_last_unless_it_jumps_down():
+    """On a shelf 1.2 m up, a walk off its edge (which the clean-up turns into a fall) ranks after a walk
+    that stays on it, even one with more frames of a paw inside furniture (a bar on the shelf); a clip
+    planned to jump down may drop. Until session 16 a cat started on a 2.5 m cabinet walked off it, and
+    its paws were inside furniture on the floor for the rest of the shot (246 frames)."""
+    import functools
+
+    from pets_usd.generate.evaluate_scene import paws_inside
+    from pets_usd.generate.sampling import FALL_DROP, _fewest_paws_inside, _kept_clip, standing_start
+    from pets_usd.generate.scene_query import SceneQuery
+    from pets_usd.model.locomotion import paw_positions
+    from pets_usd.usd.scene import SceneMesh
+
+    def box(lo, hi):
+        v = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])], float)
+        quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
+        return SceneMesh(v, np.array([t for q in quads for t in ([q[0], q[1], q[2]], [q[0], q[2], q[3]])]))
+
+    cat = default_cat()
+    sk = cat.skeleton
+    scene = SceneMesh.concat([box((-3, -0.1, -3), (3, 0, 3)), box((-0.5, 1.1, -0.5), (0.5, 1.2, 1.0)),
+                              box((-0.3, 1.2, 0.36), (0.3, 1.5, 0.6))])  # the shelf, a block on it
+    query = SceneQuery(scene, sk.body_length)
+    start = np.eye(4)
+    start[1, 3] = 1.2
+    pose, a0 = standing_start(sk, start)
+    frames = 40
+    # along +Z at 0.1 m/s, slow enough for planted paws (the clean-up grounds those)
+    off = np.repeat(pose[None], frames, 0)
+    off[:, 2, 3] = np.linspace(0.9, 1.03, frames)  # over the shelf's edge at z = 1
+    stays = off.copy()
+    stays[:, 2, 3] = np.linspace(0.2, 0.33, frames)  # its forepaws into the block
+    arts = np.repeat(a0[None, None], 2, 0).repeat(frames, 1)
+    kept = functools.partial(_kept_clip, sk, None, query, 30.0)
+    (fell, fell_art, _), (stayed, stayed_art, _) = kept(off, arts[0]), kept(stays, arts[1])
+    assert fell[0, 1, 3] - fell[-1, 1, 3] > FALL_DROP  # the set-up: the clean-up drops one,
+    inside = [paws_inside(query, paw_positions(w, a, sk)).any(1).sum() for w, a in ((fell, fell_art), (stayed, stayed_art))]
+    assert inside[0] < inside[1]  # and the other has more frames of a paw inside furniture
+    assert _fewest_paws_inside([off, stays], arts, sk, sk, query, kept, may_drop=False)[0] == 1
+    assert _fewest_paws_inside([off, stays], arts, sk, sk, query, kept, may_drop=True)[0] == 0
+
+
 def test_seam_easing_off_changes_only_what_follows_the_first_seam(workdir, tmp_path):
     """GenerateConfig.seam_easing=False gives each chained clip its own first steps: the motion is
     the eased one up to the first seam, and differs after it (the default, eased, is unchanged)."""
