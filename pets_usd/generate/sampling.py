@@ -370,12 +370,14 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             if lying is not None and wanted != "lie":  # get up, then this clip goes on from there
                 played(*lie_frames(model_skeleton, lying, 0, cfg.fps, query, get_up=True))
                 lying = None
+            if lies == "loaf" and wanted == "lie" and lying is None:
+                # None: not at its spot yet, or a paw of the lowered body would be in furniture
+                lying = _lie_here(model_skeleton, pose, a0, goal, rng, cfg.fps, query, keep)
             if jumps == "ballistic" and wanted in JUMP_BEHAVIOURS:
                 played(*jump_clip(model_skeleton, pose, a0, np.asarray(goal, float), wanted, cfg.fps,
                                   np.random.default_rng(rng.integers(2**62)), query))
                 timings["sampling"] += time.perf_counter() - t0
-            elif lies == "loaf" and wanted == "lie" and (lying := lying or _lie_here(model_skeleton, pose, a0, goal, rng,
-                                                                                  cfg.fps, query, keep)):
+            elif lying is not None:
                 played(*lie_frames(model_skeleton, lying, keep, cfg.fps, query))
                 lying = lying.after(keep)
                 timings["sampling"] += time.perf_counter() - t0
