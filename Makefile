@@ -26,6 +26,7 @@ test: install
 bench:
 	$(PYTHON) benchmarks/bench_authoring.py
 	$(PYTHON) benchmarks/bench_generate.py
+	$(PYTHON) benchmarks/bench_long_shot.py
 	$(PYTHON) benchmarks/bench_render.py
 	$(PYTHON) benchmarks/bench_model.py
 	$(PYTHON) benchmarks/bench_synth.py

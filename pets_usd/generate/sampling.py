@@ -100,6 +100,7 @@ class GenerateResult:
     timings: dict[str, float] = field(default_factory=dict)
     scene_from_cache: bool = False
     plan: object = None  # pets_usd.generate.goals.ShotPlan: affordances, resolved goals, the planner's log
+    seams: dict[str, np.ndarray] = field(default_factory=dict)  # per animation: seconds where its chained segments join
 
 
 #: Share of a decoded clip kept before the next clip starts. The decoder's last frames step worse
@@ -254,7 +255,7 @@ def _float64_copy(model):
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
                    progress: bool = False, timings: dict | None = None, query=None, goals=None,
                    stride: int | None = None, ease_seams: bool = True, candidates: int | None = None,
-                   jumps: str = "ballistic", rest_model=None, lies: str = "loaf") -> list[Motion]:
+                   jumps: str = "ballistic", rest_model=None, lies: str = "loaf", seams: list | None = None) -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
     Each clip after the first is conditioned on the motion so far (the model's root history and
@@ -294,6 +295,9 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             pose so far (:func:`pets_usd.generate.lying.lie_frames`, the pet getting up first when
             the planner moves on), or ``"model"``, a model clip (the rest expert's, if given)
             (:attr:`GenerateConfig.lies`).
+        seams: a list that gets, per motion, the frames [S] where its segments join (the first
+            frame of each model clip or played jump or lie after the first is the last frame of the one
+            before; jumps and lies vary in length, so these are not multiples of ``stride``).
 
     The model's joint angles are the template cat's (at the pet's body scale); a pet whose legs are
     not the template's has them retargeted onto its own legs before any clean-up
@@ -344,9 +348,12 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         prefix = None
         frames, c = 1, -1
         lying = None
+        joins = []
 
         def chained(world: np.ndarray, art: np.ndarray) -> None:
             nonlocal pose, frames
+            if frames > 1:
+                joins.append(frames - 1)
             roots.append(world[1:])
             arts.append(art[1:])
             pose = _orthonormal(world[-1])
@@ -418,6 +425,8 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                 chained(world, art)
         root = np.concatenate(roots)[:num_frames]
         so3 = np.concatenate(arts)[:num_frames]
+        if seams is not None:
+            seams.append(np.array([j for j in joins if j < num_frames - 1], dtype=int))
         motions.append(Motion(cfg.fps, np.stack([_orthonormal(m) for m in root]), so3))
     if bar:
         bar.close()
@@ -644,10 +653,11 @@ def generate(
                      advance_seconds=chain_stride(model.cfg, config.clip_stride) / model.cfg.fps,
                      wandering=config.wandering)
     timings["affordances"] = time.perf_counter() - t0
+    seams: list[np.ndarray] = []
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
                              progress, timings, query if config.contact_cleanup else None, goals=plan.planner,
                              stride=config.clip_stride, ease_seams=config.seam_easing, jumps=config.jumps,
-                             rest_model=rest_model, lies=config.lies)
+                             rest_model=rest_model, lies=config.lies, seams=seams)
     motions = [resample(m, fps_scene) for m in motions]
 
     t0 = time.perf_counter()
@@ -660,7 +670,8 @@ def generate(
         written.append(write_shot(output, scene, pet, anim_paths, frame, fps_scene, 0.0, end, force=force,
                                   goals=plan.shot_goals, asset_paths=config.asset_paths))
     timings["authoring"] = time.perf_counter() - t0
-    return GenerateResult(output, anim_paths, dict(zip(anim_paths, motions)), start_pose, timings, from_cache, plan)
+    return GenerateResult(output, anim_paths, dict(zip(anim_paths, motions)), start_pose, timings, from_cache, plan,
+                          {name: j / model.cfg.fps for name, j in zip(anim_paths, seams)})
 
 
 def _scene_key(stage, config: GenerateConfig) -> str:

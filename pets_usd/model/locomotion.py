@@ -48,7 +48,7 @@ WINDOW_S = 10.0  # path length and net displacement are given per this many seco
 
 __all__ = [
     "LocomotionReport", "RunStats", "analyse_motion", "body_speed", "bootstrap_ci", "debounce", "froude", "leg_height",
-    "locomotion_runs", "moving_mask", "path_stats", "paw_positions", "runs_of", "seam_jumps", "stance_mask",
+    "locomotion_runs", "moving_mask", "path_stats", "paw_positions", "runs_of", "seam_jumps", "seam_jumps_at", "stance_mask",
     "stride_law", "summarise", "window_paths",
 ]
 
@@ -377,12 +377,26 @@ def seam_jumps(root: np.ndarray, fps: float, period: float) -> tuple[np.ndarray,
         >>> seam.tolist(), float(inside.max())
         ([1.0], 0.0)
     """
+    n = len(root)
+    return seam_jumps_at(root, fps, np.rint(np.arange(1, n / period + 1) * period).astype(int))  # a fractional period: resampled
+
+
+def seam_jumps_at(root: np.ndarray, fps: float, seams: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`seam_jumps` at given seam frames ``seams`` [S] (ints): where the segments of a motion
+    whose clips differ in length join (a generated shot's played jumps and lies,
+    :attr:`pets_usd.generate.sampling.GenerateResult.seams`).
+
+    Example:
+        >>> root = np.repeat(np.eye(4)[None], 9, 0); root[:, 2, 3] = [0, 1, 2, 3, 4, 6, 8, 10, 12]
+        >>> seam, inside = seam_jumps_at(root, 1.0, np.array([4]))
+        >>> seam.tolist(), float(inside.max())
+        ([1.0], 0.0)
+    """
     x = np.asarray(root, dtype=np.float64)[:, :3, 3]
     v = np.diff(x, axis=0) * fps  # [F-1]
     change = np.linalg.norm(np.diff(v, axis=0), axis=-1)  # change[t-1]: at frame t, t = 1..F-2
     frames = np.arange(1, len(x) - 1)
-    seams = np.rint(np.arange(1, len(x) / period + 1) * period).astype(int)  # a motion resampled to another fps
-    at_seam = np.isin(frames, seams)
+    at_seam = np.isin(frames, np.asarray(seams, dtype=int))
     return change[at_seam], change[~at_seam]
 
 

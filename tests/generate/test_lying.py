@@ -109,7 +109,9 @@ def test_the_sampler_lies_where_it_is_asked_and_gets_up_when_the_planner_moves_o
     keep = 12  # chain_stride of the small model's 16 steps
     lay = 3 * keep + 1  # longer than the lowering, so the get-up starts from the full lie
     frames = lay + int(round(LIE_UP_S * FPS)) + 2 * keep
-    loaf = sample_motions(model, sofa_room, cat, pose, frames, 1, 0, query=query, goals=_planner_lying_at(spot, 3))[0]
+    seams = []
+    loaf = sample_motions(model, sofa_room, cat, pose, frames, 1, 0, query=query, goals=_planner_lying_at(spot, 3),
+                          seams=seams)[0]
     own = sample_motions(model, sofa_room, cat, pose, frames, 1, 0, query=query, goals=_planner_lying_at(spot, 3),
                          lies="model")[0]
     assert loaf.num_frames == own.num_frames == frames
@@ -118,6 +120,8 @@ def test_the_sampler_lies_where_it_is_asked_and_gets_up_when_the_planner_moves_o
     standing = pose[1, 3]
     up = lay - 1 + int(round(LIE_UP_S * FPS))
     assert loaf.root[up, 1, 3] == pytest.approx(standing, abs=1e-9)
+    # where the segments join: three lie clips, the get-up, then the model's clips
+    assert seams[0].tolist() == [keep, 2 * keep, 3 * keep, up, up + keep][: len(seams[0])] and len(seams[0]) >= 4
     with pytest.raises(ConfigError, match="lies"):
         sample_motions(model, sofa_room, cat, pose, frames, 1, 0, goals=_planner_lying_at(spot, 3), lies="nap")
 
