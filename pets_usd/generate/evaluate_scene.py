@@ -22,8 +22,10 @@ glide, seams) and against its scene:
 - **floating** (the paper's Chamfer(G_t P_limb, P_bg), :func:`pets_usd.generate.scene_metrics.motion_floating_error`),
   **penetration / paw floating** of the lowest paw (:func:`pets_usd.model.metrics.penetration_floating`),
   **APD** among the samples of a stage (:func:`pets_usd.model.metrics.apd`).
-- **seams**: root velocity change at each chained-clip seam (every
-  :func:`~pets_usd.generate.sampling.chain_stride` model frames)
+- **seams**: root velocity change at each seam, where one chained segment ends and the next begins
+  (:attr:`~pets_usd.generate.sampling.GenerateResult.seams`: every
+  :func:`~pets_usd.generate.sampling.chain_stride` model frames between model clips, other spacings
+  around played jumps and lies; until session 16 every ``chain_stride`` frames from the start),
   against the 95th percentile of the frame-to-frame change inside clips.
 
 With a reference corpus the same measures of its ground-truth clips (a
@@ -177,7 +179,8 @@ def _support_under(query, points: np.ndarray) -> np.ndarray:
 
 
 def measure_motion(name: str, root: np.ndarray, so3: np.ndarray, fps: float, template, query, scene,
-                   rng: np.random.Generator, seam_period: float | None = None, window_frames: int = 64) -> ClipRecord:
+                   rng: np.random.Generator, seam_period: float | None = None, window_frames: int = 64,
+                   seams: np.ndarray | None = None) -> ClipRecord:
     """Measure one motion in its scene.
 
     Args:
@@ -190,6 +193,9 @@ def measure_motion(name: str, root: np.ndarray, so3: np.ndarray, fps: float, tem
         rng: draws the floating error's scene points.
         seam_period: frames between chained-clip seams (None: no seams, ground truth).
         window_frames: frames of a path window (one model clip).
+        seams: the frames [S] where the motion's segments join, in place of ``seam_period``
+            (:attr:`~pets_usd.generate.sampling.GenerateResult.seams`: played jumps and lies vary in
+            length, so a generated shot's joins are not evenly spaced).
     """
     import torch
 
@@ -220,8 +226,11 @@ def measure_motion(name: str, root: np.ndarray, so3: np.ndarray, fps: float, tem
     pen, flo = penetration_floating(torch.from_numpy(lowest[ok])) if ok.any() else (float("nan"), float("nan"))
     strided = Motion(fps, root[::FLOATING_FRAME_STRIDE], so3[::FLOATING_FRAME_STRIDE])
     floating = motion_floating_error(strided, template, scene, rng, jump_excluded=False, num_points=FLOATING_SCENE_POINTS)
-    seams, inner = (loco.seam_jumps(root, fps, seam_period) if seam_period
-                    else (np.zeros(0), loco.seam_jumps(root, fps, f + 1)[1]))
+    if seams is not None:
+        seams, inner = loco.seam_jumps_at(root, fps, seams)
+    else:
+        seams, inner = (loco.seam_jumps(root, fps, seam_period) if seam_period
+                        else (np.zeros(0), loco.seam_jumps(root, fps, f + 1)[1]))
     return ClipRecord(name, report, int(stance.sum()), int(near.sum()), f, int(inside.sum()), 100 * floating, 100 * pen,
                       100 * flo, seams, inner, loco.window_paths(root, window_frames),
                       int(root_pops(root[:, 1, 3], fps, sk.body_scale).sum()))
@@ -347,7 +356,8 @@ def _generate_stage(stage: Path, pet: Path, model, samples: int, seconds: float,
                          lies="loaf" if cleanup else "model")
     res = generate(stage, pet, work / f"shot_{'clean' if cleanup else 'raw'}.usda", cfg, auto_start=True, force=True,
                    model=model)
-    return list(res.motions.values())
+    motions = list(res.motions.values())
+    return motions, [np.rint(res.seams[name] * m.fps).astype(int) for name, m in res.motions.items()]
 
 
 def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike | None = None, samples: int = 10,
@@ -417,14 +427,14 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
                 query = SceneQuery(scene, template.skeleton.body_length, float(template.points[:, 1].max()))
                 for j in range(starts):
                     k_seed = seed + j
-                    motions = _generate_stage(stage, pet_path, model, samples, seconds, k_seed, clean, work, wandering,
-                                              seam_easing)
+                    motions, joins = _generate_stage(stage, pet_path, model, samples, seconds, k_seed, clean, work,
+                                                     wandering, seam_easing)
                     rng = np.random.default_rng([k_seed, si, 29])
                     recs = []
-                    for i, m in enumerate(motions):
-                        period = stride * m.fps / model_fps
+                    for i, (m, seams) in enumerate(zip(motions, joins)):
                         recs.append(measure_motion(f"{stage.name}:seed_{k_seed}:sample_{i}", m.root, m.so3, m.fps, template,
-                                                   query, scene, rng, period, int(round(steps * m.fps / model_fps))))
+                                                   query, scene, rng, None, int(round(steps * m.fps / model_fps)),
+                                                   seams=seams))
                     pairs = [(m.root, m.so3) for m in motions]
                     first = int(round(steps * motions[0].fps / model_fps)) + 1
                     per_stage[f"{stage}:seed_{k_seed}"] = {
@@ -443,7 +453,8 @@ def evaluate_scene(stages: Sequence[str | os.PathLike], pet: str | os.PathLike |
     info = {"stages": [str(p) for p in paths], "pet": str(pet) if pet else "template cat", "samples": samples,
             "seconds": seconds, "seed": seed, "starts": starts, "checkpoint": model_id(model), "leg_height_m": h, "model_fps": model_fps,
             "wandering": dataclasses.asdict(wandering),
-            "seam_period_model_frames": stride, "seam_easing": seam_easing,
+            "seam_period_model_frames": stride, "seams": "where each motion's segments join (GenerateResult.seams)",
+            "seam_easing": seam_easing,
             "bootstrap": {"resamples": n_boot, "level": 0.95, "seed": seed},
             "definitions": {k: d for k, (d, _) in SCENE_SUMMARY.items()}}
     doc: dict[str, Any] = {"info": info}

@@ -241,11 +241,12 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
         seconds = max(3 * clip_s, route_seconds(aff, route, WALK_SPEED * sk.body_scale, advance_s) + 2 * clip_s)
         seconds += 2 * advance_s if behavior in ARRIVAL_BEHAVIOURS else 0.0
         frames = int(round(seconds * model.cfg.fps)) + 1
+        joins: list = []
         motion = sample_motions(model, mesh, template, start, frames, 1, seed + k, query=query, goals=planner,
-                                ease_seams=seam_easing, jumps=jumps, rest_model=rest_model, lies=lies)[0]
+                                ease_seams=seam_easing, jumps=jumps, rest_model=rest_model, lies=lies, seams=joins)[0]
         outcomes.append(score_goal(motion, aff.nodes[node], behavior, length, sk, query))
         records.append(measure_motion(f"goal_{k}", motion.root, motion.so3, motion.fps, template, query, mesh, measure_rng,
-                                      stride, model.cfg.num_steps))
+                                      None, model.cfg.num_steps, seams=joins[0]))
     summary = summarize(outcomes)
     summary["contact"] = {name: SCENE_SUMMARY[name][1](records) for name in CONTACT_FIGURES}
     return summary, outcomes

@@ -170,6 +170,22 @@ def test_seams_are_measured_against_the_changes_inside_clips():
     assert s["seam_to_p95"]["value"] < 1.0  # the median seam (one of the two smooth ones) is within
 
 
+def test_seams_given_as_frames_are_measured_where_the_segments_join():
+    """A generated shot's segments vary in length (a played jump, a lie's get-up): its seams are the
+    frames the generator reports, not every chain stride. A drop in speed at frame 85 is one seam
+    there; measured every 64 frames it is missed and counted inside a clip."""
+    fps, n = 30.0, 194
+    root, so3 = standing(n)
+    v = 0.5 - 0.3 * (np.arange(n - 1) >= 85)
+    root[1:, 2, 3] += np.cumsum(v) / fps
+    joined = measure(floor_scene(), root, so3, seams=np.array([48, 85, 133]))
+    assert joined.seam_changes.tolist() == pytest.approx([0.0, 0.3, 0.0], abs=1e-9)
+    assert joined.inside_changes.max() == pytest.approx(0.0, abs=1e-9)
+    strided = measure(floor_scene(), root, so3, seam_period=64)
+    assert strided.seam_changes.max() == pytest.approx(0.0, abs=1e-9)
+    assert strided.inside_changes.max() == pytest.approx(0.3, abs=1e-9)
+
+
 def test_summary_names_every_statistic():
     rec = measure(floor_scene(), *standing())
     s = summarise_records([rec, rec], n_boot=20)
