@@ -385,14 +385,14 @@ class GoalPlanner:
                 self._advance(st)
                 continue
             if not st.arrived:
-                if st.budget is None and self.query is not None:
-                    g = st.goals[st.beat] = self._footing(pos, g)
-                dist = float(np.linalg.norm(pos - g.position))
                 if st.budget is None:
                     route = self._route(pos, g)
+                    if self.query is not None:
+                        g = st.goals[st.beat] = self._footing(g, route)
                     seconds = (route_seconds(self.affordances, route, self._speed(beat.behavior), self.advance_seconds)
-                               if route else dist / self._speed(beat.behavior))
+                               if route else float(np.linalg.norm(pos - g.position)) / self._speed(beat.behavior))
                     st.budget = math.ceil(seconds / self.advance_seconds) + 3
+                dist = float(np.linalg.norm(pos - g.position))
                 if dist > self.arrive and st.spent < st.budget:
                     st.spent += 1
                     point, label = self._waypoint(pos, g)
@@ -448,13 +448,12 @@ class GoalPlanner:
             travelled += d
         return self._in_sight(pos, pts, kinds, budget), gait
 
-    def _footing(self, pos: np.ndarray, g: ResolvedGoal) -> ResolvedGoal:
+    def _footing(self, g: ResolvedGoal, route: list[int] | None) -> ResolvedGoal:
         """``g`` with its spot moved, by at most :data:`FOOTING_SHIFT`, to the nearest spot where the pet
-        arriving along its route has its whole footprint on the spot's surface
+        arriving along ``route`` has its whole footprint on the spot's surface
         (:meth:`~pets_usd.generate.scene_query.SceneQuery.check_start`), when it has not there: a spot
         at a surface's edge left paws over it, and the clean-up dropped the pet off a seat it had
         reached. Unchanged where no such spot is near."""
-        route = self._route(pos, g)
         if g.position is None or not route:
             return g
         pts = self.affordances.nodes[route]

@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pets_usd.generate.synth_clips import builder_at, check_pose, eased_and_solved, ground_points
+from pets_usd.generate.synth_clips import builder_at, check_pose, eased_and_solved, ground_points, surface_under
 
 __all__ = ["LieEpisode", "lie_frames"]
 
@@ -80,11 +80,7 @@ def lie_frames(skeleton, episode: LieEpisode, count: int, fps: float, query=None
 
     pose, articulation = check_pose("lie_frames", skeleton, episode.pose, episode.articulation)
     feet = ground_points(skeleton, pose, articulation)
-    height = float(np.median(feet[:, 1]))
-    if query is not None:
-        # searched from above the paws (a root's origin can lie below its surface: the crouch)
-        found = query.support_height(pose[None, [0, 2], 3], np.array([height + 0.1 * skeleton.body_scale]))[0]
-        height = float(found) if np.isfinite(found) else height
+    height = surface_under(query, skeleton, pose, feet)
     rig, builder = builder_at(skeleton, pose, feet, height, fps, np.random.default_rng(episode.seed))
     down = max(2, int(round(LIE_DOWN_S * fps)))
     start = episode.played

@@ -377,15 +377,16 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             if lying is not None and wanted != "lie":  # get up, then this clip goes on from there
                 played(*lie_frames(model_skeleton, lying, 0, cfg.fps, query, get_up=True))
                 lying = None
+            lie_clip = None
             if lies == "loaf" and wanted == "lie" and lying is None:
                 # None: not at its spot yet, or a paw of the lowered body would be in furniture
-                lying = _lie_here(model_skeleton, pose, a0, goal, rng, cfg.fps, query, keep)
+                lying, lie_clip = _lie_here(model_skeleton, pose, a0, goal, rng, cfg.fps, query, keep)
             if jumps == "ballistic" and wanted in JUMP_BEHAVIOURS:
                 played(*jump_clip(model_skeleton, pose, a0, np.asarray(goal, float), wanted, cfg.fps,
                                   np.random.default_rng(rng.integers(2**62)), query))
                 timings["sampling"] += time.perf_counter() - t0
             elif lying is not None:
-                played(*lie_frames(model_skeleton, lying, keep, cfg.fps, query))
+                played(*(lie_clip or lie_frames(model_skeleton, lying, keep, cfg.fps, query)))
                 lying = lying.after(keep)
                 timings["sampling"] += time.perf_counter() - t0
             else:
@@ -401,7 +402,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                     inputs["a_prev"] = torch.from_numpy(a_prev)
                 if cfg.use_goal:
                     inputs["goal_label"] = torch.tensor(cond["goal_label"])
-                resting = rest_model is not None and goal is not None and BEHAVIOURS[label] in REST_BEHAVIOURS
+                resting = rest_model is not None and wanted in REST_BEHAVIOURS
                 g, a = (rest_model if resting else model).sample(inputs, draws, gen,
                                                                  prefix_steps=prefix if ease_seams else None)
                 timings["sampling"] += t1 - t0
@@ -501,22 +502,25 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
 
 def _lie_here(skeleton, pose: np.ndarray, articulation: np.ndarray, goal, rng: np.random.Generator, fps: float, query,
               frames: int):
-    """A :class:`~pets_usd.generate.lying.LieEpisode` from ``pose``, or None where the pet should not lie
-    down yet: farther than the planner's arrival distance from ``goal`` [3] (the clip walks on towards
-    it), or with a paw of the lowered body inside furniture ``frames`` on (an edge it stands at)."""
+    """A :class:`~pets_usd.generate.lying.LieEpisode` from ``pose`` and its first ``frames``
+    (:func:`~pets_usd.generate.lying.lie_frames`; None when not built), or (None, None) where the pet
+    should not lie down yet: farther than the planner's arrival distance from ``goal`` [3] (the clip
+    walks on towards it), or with a paw of the lowered body inside furniture ``frames`` on (an edge
+    it stands at)."""
     from pets_usd.generate.evaluate_scene import paws_inside
     from pets_usd.generate.goals import ARRIVE
     from pets_usd.generate.lying import LieEpisode, lie_frames
     from pets_usd.model.locomotion import paw_positions
 
     if np.hypot(*(pose[[0, 2], 3] - np.asarray(goal, float)[[0, 2]])) > ARRIVE * skeleton.body_scale:
-        return None
+        return None, None
     episode = LieEpisode(pose, articulation, int(rng.integers(2**62)))
-    if query is not None:
-        root, so3 = lie_frames(skeleton, episode, frames, fps, query)
-        if paws_inside(query, paw_positions(root[-1:], so3[-1:], skeleton)).any():
-            return None
-    return episode
+    if query is None:
+        return episode, None
+    root, so3 = lie_frames(skeleton, episode, frames, fps, query)
+    if paws_inside(query, paw_positions(root[-1:], so3[-1:], skeleton)).any():
+        return None, None
+    return episode, (root, so3)
 
 
 def standing_start(skeleton, start_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

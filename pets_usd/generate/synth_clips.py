@@ -35,6 +35,18 @@ def ground_points(skeleton, pose: np.ndarray, articulation: np.ndarray) -> np.nd
     return ends - end_sole_offsets(skeleton, legs) @ heading.T
 
 
+def surface_under(query, skeleton, pose: np.ndarray, feet: np.ndarray) -> float:
+    """Height of the surface the pet posed at ``pose`` [4, 4] stands on, its paws' ground points at
+    ``feet`` [4, 3]: the scene's surface under the root, searched from a tenth of a body above the
+    paws (a root's origin lies below its surface by the crouch, so searched from the root it finds
+    the floor under a seat); the paws' height without ``query`` or where none is found."""
+    height = float(np.median(feet[:, 1]))
+    if query is None:
+        return height
+    found = query.support_height(pose[None, [0, 2], 3], np.array([height + 0.1 * skeleton.body_scale]))[0]
+    return float(found) if np.isfinite(found) else height
+
+
 def check_pose(name: str, skeleton, pose: np.ndarray, articulation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``pose`` [4, 4] and ``articulation`` [J, 3] as float64, or ValueError naming ``name``."""
     pose = np.asarray(pose, dtype=np.float64)
@@ -59,7 +71,7 @@ def builder_at(skeleton, pose: np.ndarray, feet: np.ndarray, height: float, fps:
     from pets_usd.synth.behaviours import CatRig, ClipBuilder
 
     rig = CatRig(skeleton)
-    builder = ClipBuilder(rig, rng, scene_surface("take-off", height), pose[[0, 2], 3], float(yaw_of(pose[:3, :3])), fps)
+    builder = ClipBuilder(rig, rng, scene_surface("under the pet", height), pose[[0, 2], 3], float(yaw_of(pose[:3, :3])), fps)
     builder.state.feet = np.c_[feet[:, 0], np.full(4, height), feet[:, 2]]
     return rig, builder
 
