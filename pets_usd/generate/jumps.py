@@ -19,7 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from pets_usd.core.motion import JUMP_BEHAVIOURS
-from pets_usd.generate.synth_clips import EASE_FRAMES, builder_at, check_pose, eased_and_solved, ground_points, scene_surface
+from pets_usd.generate.synth_clips import (EASE_FRAMES, builder_at, check_pose, eased_and_solved, ground_points,
+                                           scene_surface, surface_under)
 
 __all__ = ["EASE_FRAMES", "LANDING_SHIFT", "LANDING_TOLERANCE", "jump_clip", "landing_spot"]
 
@@ -107,12 +108,10 @@ def jump_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, landing: np.
     if landing.shape != (3,):
         raise ValueError(f"jump_clip: expected landing [3], got {landing.shape}")
     feet = ground_points(skeleton, pose, articulation)
-    h0, h1 = float(np.median(feet[:, 1])), float(landing[1])
+    h0, h1 = surface_under(query, skeleton, pose, feet), float(landing[1])
     if query is not None:
-        found = query.support_height(np.array([pose[[0, 2], 3], landing[[0, 2]]]),
-                                     np.array([pose[1, 3], landing[1] + 0.3 * skeleton.body_scale]))
-        h0 = float(found[0]) if np.isfinite(found[0]) else h0
-        h1 = float(found[1]) if np.isfinite(found[1]) else h1
+        found = query.support_height(landing[None, [0, 2]], np.array([landing[1] + 0.3 * skeleton.body_scale]))[0]
+        h1 = float(found) if np.isfinite(found) else h1
     rig, builder = builder_at(skeleton, pose, feet, h0, fps, rng)
     land_xz = landing[[0, 2]] if query is None else landing_spot(query, rig, pose[[0, 2], 3], landing[[0, 2]], h1)
     builder.jump(land_xz, scene_surface("landing", h1), label)

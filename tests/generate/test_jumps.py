@@ -134,3 +134,26 @@ def test_a_jump_to_near_the_far_edge_lands_back_from_it(sofa_room):
     under = query.support_height(paws[0][:, [0, 2]], np.full(4, TOP + 0.05))
     np.testing.assert_allclose(under, TOP, atol=SOLE_TOL)
     assert root[-1, 2, 3] < far[2]  # it moved back
+
+
+def test_a_jump_down_from_a_top_takes_off_from_the_top(sofa_room):
+    """Until session 16 the take-off surface was searched from the root, which stands below its
+    surface by the crouch: from the sofa it found the floor, and the cat sank 0.47 m through the seat
+    in its first 7 frames instead of crouching on it. While the root is over the sofa it now stays
+    above the top less the stance and the jump's crouch."""
+    from pets_usd.core.kinematics.legs import STAND_CROUCH
+    from pets_usd.synth.behaviours import JUMP_CROUCH
+
+    sk = default_cat().skeleton
+    query = SceneQuery(sofa_room, sk.body_length)
+    pose = np.eye(4)
+    pose[:3, :3] = [[-1, 0, 0], [0, 1, 0], [0, 0, -1]]  # facing -Z, the sofa's near edge ahead
+    pose[:3, 3] = (SOFA[0][0], TOP, 0.0)
+    pose, a0 = standing_start(sk, pose)
+    root, so3 = jump_clip(sk, pose, a0, np.array([SOFA[0][0], 0.0, -1.0]), "jump_down", 30.0,
+                          np.random.default_rng(0), query)
+    over = root[:, 2, 3] > RIM_Z + 0.05
+    lowest = TOP - (STAND_CROUCH + JUMP_CROUCH) * sk.body_scale
+    assert over[:10].all() and root[over, 1, 3].min() >= lowest - 1e-6
+    _, soles = _soles(sk, root[-1:], so3[-1:])
+    np.testing.assert_allclose(soles[0], 0.0, atol=SOLE_TOL)  # it lands on the floor
