@@ -36,6 +36,8 @@ Direction = Literal["+x", "-x", "+y", "-y", "+z", "-z"]
 JumpSource = Literal["ballistic", "model"]
 #: Who plays a generated shot's lies: the synth's loaf (body lowered onto the surface), or the motion model.
 LieSource = Literal["loaf", "model"]
+#: Who plays a generated shot's sits: the synth's sit (rear lowered, body pitched up), or the motion model.
+SitSource = Literal["synth", "model"]
 
 
 def choices(literal) -> tuple[str, ...]:

@@ -31,6 +31,11 @@ from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.core.species.quad import Skeleton
 
 STANCE_SPEED_MPS = 0.15  # a template paw moving slower than this horizontally (m/s) is planted
+#: A planted paw whose surface lies more than this (metres x body scale) below the surface the other
+#: planted paws put the body on hangs over an edge: the affordances' walkable step
+#: (:attr:`pets_usd.generate.affordances.AffordanceConfig.step`). While such paws are fewer than half
+#: the planted ones, their legs' reach does not cap the body.
+EDGE_DROP = 0.06
 
 
 def horizontal_speeds(points: np.ndarray, fps: float) -> np.ndarray:
@@ -120,8 +125,12 @@ def ground_root_heights(root: np.ndarray, so3: np.ndarray, fps: float, skeleton:
     floor_gap = np.where(np.isfinite(gap), gap, -np.inf).max(1)
     offset = np.maximum(offset, np.where(np.isfinite(floor_gap), floor_gap, offset))
     # ... but never lifted so high that a planted leg cannot reach its surface (plant_paws lifts a
-    # paw out of the surface by folding its leg; no leg stretches further than it is long)
-    offset = np.minimum(offset, _reach_cap(joints, legs, skeleton, support, planted))
+    # paw out of the surface by folding its leg; no leg stretches further than it is long); a paw
+    # hanging over an edge, a step below the others, does not pull the body down to its floor while
+    # most planted paws stand on the body's surface (half the body over a ledge walks off it)
+    hanging = planted & (gap < offset[:, None] - EDGE_DROP * skeleton.body_scale)
+    few = 2 * hanging.sum(1) < planted.sum(1)
+    offset = np.minimum(offset, _reach_cap(joints, legs, skeleton, support, planted & ~(hanging & few[:, None])))
     if keep_first:
         offset[0] = 0.0
     offset = drop_pops(offset, fps, skeleton.body_scale)

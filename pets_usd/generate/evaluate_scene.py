@@ -98,66 +98,16 @@ class ClipRecord:
         return d
 
 
-# A point under an open-bottomed shell (a bed or cabinet modelled without its underside) has a
-# back face above it like a point inside a closed object; its four horizontal rays decide: inside
-# when at least this many first meet a face from behind (a majority vote of ray stabbing, as in
-# volumetric mesh repair, Nooruddin & Turk 2003; 3 of 4 leaves one open side, an open shelf).
-ENCLOSED_VOTES = 3
-
-
-def _first_faces(query, origins: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """First face [N] hit along ``direction`` from each origin (-1: none) and its distance [N]."""
-    return query.first_hits(origins, np.tile(direction, (len(origins), 1)))
-
-
-def _enclosed(query, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """bool [N]: points [N, 3] inside a closed object, and the height [N] of the face above each (nan: none).
-
-    The scene's outward normals (:attr:`SceneQuery.normals`; a mesh's own winding may be flipped
-    part by part) tell a face met from behind. A point is a candidate when its upward ray first meets
-    an upward-facing face from behind; then its downward ray decides: nothing below (under the
-    floor) or a face met from behind (the object's underside) is inside; an upward-facing surface
-    below (the floor under a shelf, bed or cabinet modelled open at the bottom) leaves it to the
-    horizontal rays (:data:`ENCLOSED_VOTES`), so a paw on the floor under a bed is not inside it
-    while one inside a bottomless cabinet is.
-    """
-    up = np.array([0.0, 1.0, 0.0])
-    n = len(points)
-    inside = np.zeros(n, dtype=bool)
-    top = np.full(n, np.nan)
-    if not n:
-        return inside, top
-    normals = query.normals
-    o = np.asarray(points, dtype=np.float64) + up * 1e-4
-    face, dist = _first_faces(query, o, up)
-    hit = face >= 0
-    top[hit] = o[hit, 1] + dist[hit]
-    cand = np.flatnonzero(hit & (normals[np.maximum(face, 0)] @ up > 0.2))
-    if not len(cand):
-        return inside, top
-    below, _ = _first_faces(query, o[cand], -up)
-    closed = (below < 0) | (normals[np.maximum(below, 0)] @ -up > 0.2)
-    inside[cand[closed]] = True
-    open_ = cand[~closed]
-    if len(open_):
-        votes = np.zeros(len(open_), dtype=int)
-        for d in (np.array([1.0, 0, 0]), np.array([-1.0, 0, 0]), np.array([0, 0, 1.0]), np.array([0, 0, -1.0])):
-            f, _ = _first_faces(query, o[open_], d)
-            votes += (f >= 0) & (normals[np.maximum(f, 0)] @ d > 0.0)
-        inside[open_[votes >= ENCLOSED_VOTES]] = True
-    return inside, top
-
-
 def paws_inside(query, points: np.ndarray) -> np.ndarray:
-    """bool [...]: points [..., 3] inside a closed object (:func:`_enclosed`)."""
+    """bool [...]: points [..., 3] inside a closed object (:meth:`~pets_usd.generate.scene_query.SceneQuery.enclosed`)."""
     points = np.asarray(points)
-    return _enclosed(query, points.reshape(-1, 3))[0].reshape(points.shape[:-1])
+    return query.enclosed(points.reshape(-1, 3))[0].reshape(points.shape[:-1])
 
 
 def _support_under(query, points: np.ndarray) -> np.ndarray:
     """Height [N] of the surface each sole point [N, 3] stands on or is sunk into (nan: none).
 
-    A point inside a closed object (:func:`_enclosed`) is sunk into the face above it, the
+    A point inside a closed object (:meth:`~pets_usd.generate.scene_query.SceneQuery.enclosed`) is sunk into the face above it, the
     object's top; any other point stands on the highest upward-facing surface below it, so the
     underside of a shelf, bed or table over a paw is never taken for its floor.
     """
@@ -165,7 +115,7 @@ def _support_under(query, points: np.ndarray) -> np.ndarray:
     out = np.full(len(points), np.nan)
     if not len(points):
         return out
-    sunk, top = _enclosed(query, points)
+    sunk, top = query.enclosed(points)
     out[sunk] = top[sunk]
     free = np.flatnonzero(~sunk)
     if len(free):
@@ -350,10 +300,10 @@ def _generate_stage(stage: Path, pet: Path, model, samples: int, seconds: float,
                     wandering, seam_easing: bool = True):
     from pets_usd.generate.sampling import GenerateConfig, generate
 
-    # the raw figures are the model's alone: its own clips play the jumps too
+    # the raw figures are the model's alone: its own clips play the jumps and rests too
     cfg = GenerateConfig(samples=samples, seconds=seconds, seed=seed, contact_cleanup=cleanup, wandering=wandering,
                          seam_easing=seam_easing, jumps="ballistic" if cleanup else "model",
-                         lies="loaf" if cleanup else "model")
+                         lies="loaf" if cleanup else "model", sits="synth" if cleanup else "model")
     res = generate(stage, pet, work / f"shot_{'clean' if cleanup else 'raw'}.usda", cfg, auto_start=True, force=True,
                    model=model)
     motions = list(res.motions.values())

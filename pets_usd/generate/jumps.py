@@ -32,7 +32,9 @@ __all__ = ["EASE_FRAMES", "LANDING_SHIFT", "LANDING_TOLERANCE", "jump_clip", "la
 #: a small seat's far edge.
 LANDING_SHIFT = 0.3
 #: How far a paw's toes reach ahead of its ground point (metres x body scale): the template's paw
-#: joints lie 1.6-2.5 cm ahead of their home ground points.
+#: joints lie 1.6-2.5 cm ahead of their home ground points. A landing also keeps this much surface
+#: behind each ground point: the model's first clip after a landing shifts the paws 1-2 cm, and a hind
+#: paw landed on a seat's rim stepped off it (room 4, goal seed 1).
 PAW_LENGTH = 0.03
 #: A paw stands on the landing surface when the scene's surface under it is within this of its height
 #: (metres x body scale).
@@ -43,7 +45,8 @@ def landing_spot(query, rig, take_off: np.ndarray, landing: np.ndarray, height: 
     """The ground origin (x, z) a jump from ``take_off`` (x, z) towards ``landing`` (x, z) lands on: of the
     spots along the jump's line within :data:`LANDING_SHIFT` of ``landing``, the nearest to it where the
     cat (``rig``: a :class:`~pets_usd.synth.behaviours.CatRig`) facing that way has all four home paws,
-    toes (:data:`PAW_LENGTH`) included, on the surface at ``height``, farther ones first on a tie
+    with :data:`PAW_LENGTH` of surface ahead of and behind each, on the surface at ``height``, farther
+    ones first on a tie
     (none: the one with the most paws on it, the nearest of those)."""
     from pets_usd.synth.gait import ground_to_world
 
@@ -55,14 +58,15 @@ def landing_spot(query, rig, take_off: np.ndarray, landing: np.ndarray, height: 
     yaw = np.array([np.arctan2(fwd[0], fwd[1])])
     s = rig.skeleton.body_scale
     steps = np.linspace(0.0, LANDING_SHIFT, 11) * s
-    # each paw's home ground point and its toes, a paw's length ahead
-    feet = np.concatenate([rig.home, rig.home + np.array([0.0, PAW_LENGTH * s])])
+    # each paw's home ground point, its toes a paw's length ahead, and as much surface behind it
+    toe = np.array([0.0, PAW_LENGTH * s])
+    feet = np.concatenate([rig.home, rig.home + toe, rig.home - toe])
     best, best_count = landing.copy(), -1
     for shift in [0.0] + [v for step in steps[1:] for v in (step, -step)]:
         spot = landing + shift * fwd
-        paws = ground_to_world(spot[None], yaw, feet)[0]  # [8, 2]
-        found = query.support_height(paws, np.full(8, height + LANDING_TOLERANCE * s))
-        count = int(np.sum((np.abs(found - height) <= LANDING_TOLERANCE * s).reshape(2, 4).all(0)))
+        paws = ground_to_world(spot[None], yaw, feet)[0]  # [12, 2]
+        found = query.support_height(paws, np.full(len(paws), height + LANDING_TOLERANCE * s))
+        count = int(np.sum((np.abs(found - height) <= LANDING_TOLERANCE * s).reshape(3, 4).all(0)))
         if count == 4:
             return spot
         if count > best_count:

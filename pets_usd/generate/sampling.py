@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pets_usd.core.config import JumpSource, LieSource, check_choice
+from pets_usd.core.config import JumpSource, LieSource, SitSource, check_choice
 from pets_usd.core.errors import ConfigError, InputError, PetsError
 from pets_usd.core.io import check_writable, rollback_on_error
 from pets_usd.core.motion import BEHAVIOURS, JUMP_BEHAVIOURS, REST_BEHAVIOURS, Motion, resample
@@ -61,10 +61,14 @@ class GenerateConfig:
             landing: :mod:`pets_usd.generate.jumps`; the model does not land jumps) or ``"model"``
             (the model's own clips, as they come).
         rest_expert: the checkpoint's rest expert (:func:`pets_usd.model.checkpoint.load_rest_expert`),
-            where it has one, plays the clips the pet spends in a sit, lie or groom it was directed
-            to; False: the model plays them too.
+            where it has one, plays the clips the pet spends in a groom it was directed to, and the
+            sits and lies that :attr:`sits` and :attr:`lies` leave to the model; False: the model plays
+            them too.
         lies: who plays the clips the pet spends lying: ``"loaf"`` (the synth's lie, the body lowered
-            onto the surface: :mod:`pets_usd.generate.lying`; the model does not lie down) or
+            onto the surface: :mod:`pets_usd.generate.resting`; the model does not lie down) or
+            ``"model"`` (the model's own clips, the rest expert's where it is on).
+        sits: who plays the clips the pet spends sitting: ``"synth"`` (the synth's sit, the rear
+            lowered and the body pitched up where the paws stand: :mod:`pets_usd.generate.resting`) or
             ``"model"`` (the model's own clips, the rest expert's where it is on).
     """
 
@@ -83,10 +87,12 @@ class GenerateConfig:
     jumps: JumpSource = "ballistic"
     rest_expert: bool = True
     lies: LieSource = "loaf"
+    sits: SitSource = "synth"
 
     def __post_init__(self):
         check_choice("jumps", self.jumps, JumpSource)
         check_choice("lies", self.lies, LieSource)
+        check_choice("sits", self.sits, SitSource)
 
 
 @dataclass
@@ -255,7 +261,8 @@ def _float64_copy(model):
 def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, samples: int, seed: int,
                    progress: bool = False, timings: dict | None = None, query=None, goals=None,
                    stride: int | None = None, ease_seams: bool = True, candidates: int | None = None,
-                   jumps: str = "ballistic", rest_model=None, lies: str = "loaf", seams: list | None = None) -> list[Motion]:
+                   jumps: str = "ballistic", rest_model=None, lies: str = "loaf", sits: str = "synth",
+                   seams: list | None = None) -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
     Each clip after the first is conditioned on the motion so far (the model's root history and
@@ -292,12 +299,14 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             ``sit``, ``lie`` or ``groom`` (the planner labels a clip so only once the pet has arrived
             where it rests): a checkpoint's rest expert (:attr:`GenerateConfig.rest_expert`).
         lies: who plays a clip whose goal is labelled ``lie``: ``"loaf"``, the synth's lie from the
-            pose so far (:func:`pets_usd.generate.lying.lie_frames`, the pet getting up first when
+            pose so far (:func:`pets_usd.generate.resting.rest_frames`, the pet getting up first when
             the planner moves on), or ``"model"``, a model clip (the rest expert's, if given)
             (:attr:`GenerateConfig.lies`).
+        sits: who plays a clip whose goal is labelled ``sit``: ``"synth"``, the synth's sit, as a
+            loaf lie is played, or ``"model"`` (:attr:`GenerateConfig.sits`).
         seams: a list that gets, per motion, the frames [S] where its segments join (the first
-            frame of each model clip or played jump or lie after the first is the last frame of the one
-            before; jumps and lies vary in length, so these are not multiples of ``stride``).
+            frame of each model clip or played jump or rest after the first is the last frame of the one
+            before; jumps and rests vary in length, so these are not multiples of ``stride``).
 
     The model's joint angles are the template cat's (at the pet's body scale); a pet whose legs are
     not the template's has them retargeted onto its own legs before any clean-up
@@ -313,7 +322,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
 
     from pets_usd.data.conditions import ConditionConfig, build_conditions, from_body_units
     from pets_usd.generate.jumps import jump_clip
-    from pets_usd.generate.lying import lie_frames
+    from pets_usd.generate.resting import rest_frames, rest_rig
     from pets_usd.model.motion_model import relative_steps
 
     model = _float64_copy(model)
@@ -323,6 +332,9 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     keep = chain_stride(cfg, stride)
     check_choice("jumps", jumps, JumpSource)
     check_choice("lies", lies, LieSource)
+    check_choice("sits", sits, SitSource)
+    played_rests = {"lie"} if lies == "loaf" else set()
+    played_rests |= {"sit"} if sits == "synth" else set()
     cond_cfg = ConditionConfig(n_bg=cfg.num_bg_points, n_limb=cfg.num_limb_points, body_units=cfg.body_units,
                                history_frames=cfg.history_frames, near_share=cfg.bg_near_share)
     keys = ["p_bg", "p_limb", "d_fg", "g0"] + (["hist"] if cfg.history_frames else []) + (["goal", "goal_mask"] if cfg.use_goal else [])
@@ -331,6 +343,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     source = source_skeleton(template.skeleton) if needs_retarget(template.skeleton) else None
     draws = max(1, int(candidates if candidates is not None else (SCENE_CANDIDATES if query is not None else 1)))
     model_skeleton = template.skeleton if source is None else source
+    rig = rest_rig(model_skeleton, template) if "sit" in played_rests else None
     motions = []
     bar = None
     if progress:
@@ -347,7 +360,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         a_prev = a0
         prefix = None
         frames, c = 1, -1
-        lying = None
+        rest = None  # the rest being played (a RestEpisode), if any
         joins = []
 
         def chained(world: np.ndarray, art: np.ndarray) -> None:
@@ -362,7 +375,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             frames += len(world) - 1
 
         def played(world: np.ndarray, model_art: np.ndarray) -> None:
-            """Chain a segment played by the synth (a jump, a lie), solved on the model's legs."""
+            """Chain a segment played by the synth (a jump, a rest), solved on the model's legs."""
             nonlocal a0, a_prev, prefix
             art = model_art if source is None else _kept_clip(template.skeleton, source, None, cfg.fps, world, model_art)[1]
             a0, a_prev, prefix = model_art[-1], model_art[-2], None
@@ -374,20 +387,20 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             goal = goals(s, c, pose) if goals is not None else None
             goal, label, yaw = (tuple(goal) + (None,))[:3] if isinstance(goal, tuple) else (goal, 0, None)
             wanted = BEHAVIOURS[label] if goal is not None else None
-            if lying is not None and wanted != "lie":  # get up, then this clip goes on from there
-                played(*lie_frames(model_skeleton, lying, 0, cfg.fps, query, get_up=True))
-                lying = None
-            lie_clip = None
-            if lies == "loaf" and wanted == "lie" and lying is None:
-                # None: not at its spot yet, or a paw of the lowered body would be in furniture
-                lying, lie_clip = _lie_here(model_skeleton, pose, a0, goal, rng, cfg.fps, query, keep)
+            if rest is not None and wanted != rest.behaviour:  # get up, then this clip goes on from there
+                played(*rest_frames(model_skeleton, rest, 0, cfg.fps, query, get_up=True, rig=rig))
+                rest = None
+            rest_clip = None
+            if wanted in played_rests and rest is None:
+                # None: not at its spot yet, or a paw of the settled body would be in furniture
+                rest, rest_clip = _rest_here(model_skeleton, wanted, pose, a0, goal, rng, cfg.fps, query, keep, rig)
             if jumps == "ballistic" and wanted in JUMP_BEHAVIOURS:
                 played(*jump_clip(model_skeleton, pose, a0, np.asarray(goal, float), wanted, cfg.fps,
                                   np.random.default_rng(rng.integers(2**62)), query))
                 timings["sampling"] += time.perf_counter() - t0
-            elif lying is not None:
-                played(*(lie_clip or lie_frames(model_skeleton, lying, keep, cfg.fps, query)))
-                lying = lying.after(keep)
+            elif rest is not None:
+                played(*(rest_clip or rest_frames(model_skeleton, rest, keep, cfg.fps, query, rig=rig)))
+                rest = rest.after(keep)
                 timings["sampling"] += time.perf_counter() - t0
             else:
                 past = np.concatenate(roots)[:-1][-max(cfg.history_frames, 1):]
@@ -500,24 +513,24 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
     return best[1], best[2]
 
 
-def _lie_here(skeleton, pose: np.ndarray, articulation: np.ndarray, goal, rng: np.random.Generator, fps: float, query,
-              frames: int):
-    """A :class:`~pets_usd.generate.lying.LieEpisode` from ``pose`` and its first ``frames``
-    (:func:`~pets_usd.generate.lying.lie_frames`; None when not built), or (None, None) where the pet
-    should not lie down yet: farther than the planner's arrival distance from ``goal`` [3] (the clip
-    walks on towards it), or with a paw of the lowered body inside furniture ``frames`` on (an edge
-    it stands at)."""
+def _rest_here(skeleton, behaviour: str, pose: np.ndarray, articulation: np.ndarray, goal, rng: np.random.Generator,
+               fps: float, query, frames: int, rig=None):
+    """A :class:`~pets_usd.generate.resting.RestEpisode` of ``behaviour`` from ``pose`` and its first
+    ``frames`` (:func:`~pets_usd.generate.resting.rest_frames`; None when not built), or (None, None)
+    where the pet should not settle yet: farther than the planner's arrival distance from ``goal`` [3]
+    (the clip walks on towards it), or with a paw of the settled body inside furniture ``frames`` on
+    (an edge it stands at). ``rig``: :func:`~pets_usd.generate.resting.rest_frames`'."""
     from pets_usd.generate.evaluate_scene import paws_inside
     from pets_usd.generate.goals import ARRIVE
-    from pets_usd.generate.lying import LieEpisode, lie_frames
+    from pets_usd.generate.resting import RestEpisode, rest_frames
     from pets_usd.model.locomotion import paw_positions
 
     if np.hypot(*(pose[[0, 2], 3] - np.asarray(goal, float)[[0, 2]])) > ARRIVE * skeleton.body_scale:
         return None, None
-    episode = LieEpisode(pose, articulation, int(rng.integers(2**62)))
+    episode = RestEpisode(behaviour, pose, articulation, int(rng.integers(2**62)))
     if query is None:
         return episode, None
-    root, so3 = lie_frames(skeleton, episode, frames, fps, query)
+    root, so3 = rest_frames(skeleton, episode, frames, fps, query, rig=rig)
     if paws_inside(query, paw_positions(root[-1:], so3[-1:], skeleton)).any():
         return None, None
     return episode, (root, so3)
@@ -661,7 +674,7 @@ def generate(
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
                              progress, timings, query if config.contact_cleanup else None, goals=plan.planner,
                              stride=config.clip_stride, ease_seams=config.seam_easing, jumps=config.jumps,
-                             rest_model=rest_model, lies=config.lies, seams=seams)
+                             rest_model=rest_model, lies=config.lies, sits=config.sits, seams=seams)
     motions = [resample(m, fps_scene) for m in motions]
 
     t0 = time.perf_counter()

@@ -151,6 +151,13 @@ class _Structures:
         self.support = np.flatnonzero(self.normals @ UP > 0.8)
 
 
+# A point under an open-bottomed shell (a bed or cabinet modelled without its underside) has a
+# back face above it like a point inside a closed object; its four horizontal rays decide: inside
+# when at least this many first meet a face from behind (a majority vote of ray stabbing, as in
+# volumetric mesh repair, Nooruddin & Turk 2003; 3 of 4 leaves one open side, an open shelf).
+ENCLOSED_VOTES = 3
+
+
 @lru_cache(maxsize=1)
 def _template_paws() -> np.ndarray:
     """Ground points [4, 3] of the template cat's standing paws (:func:`pets_usd.core.kinematics.legs.rest_ground_points`)."""
@@ -159,6 +166,22 @@ def _template_paws() -> np.ndarray:
 
     tpl = quad_skeleton()
     return rest_ground_points(tpl, leg_chains(tpl))
+
+
+@lru_cache(maxsize=1)
+def _template_paw_joints() -> np.ndarray:
+    """Paw joints [4, 3] of the template cat standing on a surface at height 0 at the origin, facing +z
+    (:func:`pets_usd.core.kinematics.legs.standing_pose`, its legs solved onto the surface)."""
+    from pets_usd.core.kinematics.legs import leg_chains, solve_legs, standing_pose
+    from pets_usd.core.kinematics.skinning import joint_world_positions
+    from pets_usd.core.species.quad import quad_skeleton
+
+    tpl = quad_skeleton()
+    legs = leg_chains(tpl)
+    root, ground = standing_pose(tpl, np.eye(4))
+    so3 = solve_legs(tpl, legs, root[None], np.zeros((1, tpl.num_joints, 3)), ground[None],
+                     np.repeat(np.eye(3)[None, None], len(legs), 1))
+    return np.asarray(joint_world_positions(tpl, so3, root[None]))[0, list(tpl.paw_joints)]
 
 
 class SceneQuery:
@@ -244,6 +267,46 @@ class SceneQuery:
             face[ray[first]] = tri[first]
         return face, dist
 
+    def enclosed(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """bool [N]: points [N, 3] inside a closed object, and the height [N] of the face above each (nan: none).
+
+        The scene's outward normals (:attr:`normals`; a mesh's own winding may be flipped part by
+        part) tell a face met from behind. A point is a candidate when its upward ray first meets an
+        upward-facing face from behind; then its downward ray decides: nothing below (under the
+        floor) or a face met from behind (the object's underside) is inside; an upward-facing surface
+        below (the floor under a shelf, bed or cabinet modelled open at the bottom) leaves it to the
+        horizontal rays (:data:`ENCLOSED_VOTES`), so a paw on the floor under a bed is not inside it
+        while one inside a bottomless cabinet is.
+        """
+        n = len(points)
+        inside = np.zeros(n, dtype=bool)
+        top = np.full(n, np.nan)
+        if not n:
+            return inside, top
+        normals = self.normals
+        o = np.asarray(points, dtype=np.float64) + UP * 1e-4
+
+        def first(origins, direction):
+            return self.first_hits(origins, np.tile(direction, (len(origins), 1)))
+
+        face, dist = first(o, UP)
+        hit = face >= 0
+        top[hit] = o[hit, 1] + dist[hit]
+        cand = np.flatnonzero(hit & (normals[np.maximum(face, 0)] @ UP > 0.2))
+        if not len(cand):
+            return inside, top
+        below, _ = first(o[cand], -UP)
+        closed = (below < 0) | (normals[np.maximum(below, 0)] @ -UP > 0.2)
+        inside[cand[closed]] = True
+        open_ = cand[~closed]
+        if len(open_):
+            votes = np.zeros(len(open_), dtype=int)
+            for d in (np.array([1.0, 0, 0]), np.array([-1.0, 0, 0]), np.array([0, 0, 1.0]), np.array([0, 0, -1.0])):
+                f, _ = first(o[open_], d)
+                votes += (f >= 0) & (normals[np.maximum(f, 0)] @ d > 0.0)
+            inside[open_[votes >= ENCLOSED_VOTES]] = True
+        return inside, top
+
     def _first_hits(self, origins: np.ndarray, directions: np.ndarray, max_distance: float = np.inf) -> np.ndarray:
         """Distance [N] to the first hit along each ray (inf where none)."""
         return self.first_hits(origins, directions, max_distance, min_distance=1e-6)[1]
@@ -297,6 +360,12 @@ class SceneQuery:
         under = self.support_height(foot[:, [0, 2]], foot[:, 1] + tolerance)
         if not np.isfinite(under).all() or (np.abs(under - h) > 0.03).any():
             return StartCheck(False, h, "the pet's footprint does not fit on the surface")
+        # the paws themselves clear of furniture (what a generated motion is measured by): a seat's
+        # footprint can fit beside an armchair's arm that the paw joints, above and beside it, are in
+        joints = _template_paw_joints() * scale  # [4, 3]: x across, y above the surface, z along the body
+        paws_at = np.array([p[0], h, p[2]]) + joints[:, :1] * side + joints[:, 1:2] * UP + joints[:, 2:] * fwd
+        if self.enclosed(paws_at)[0].any():
+            return StartCheck(False, h, "a paw would stand inside an obstacle")
         return StartCheck(True, float(h))
 
     def free_distance(self, position: np.ndarray, yaw: float, max_distance: float = 3.0) -> float:

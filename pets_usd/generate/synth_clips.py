@@ -1,6 +1,6 @@
 """Playing the synth's behaviours in generated motion, from the pose the motion model left.
 
-:mod:`pets_usd.generate.jumps` and :mod:`pets_usd.generate.lying` build a segment with
+:mod:`pets_usd.generate.jumps` and :mod:`pets_usd.generate.resting` build a segment with
 :class:`pets_usd.synth.behaviours.ClipBuilder`, the builder the training corpus was made with, from
 the pet's current pose; :func:`eased_and_solved` turns its keys into root poses and joint angles
 whose first :data:`EASE_FRAMES` frames ease from that pose (root, spine, head, tail, the paws'
@@ -20,7 +20,7 @@ from pets_usd.core.kinematics.legs import end_sole_offsets, leg_chains, solve_le
 from pets_usd.core.kinematics.skinning import joint_world_positions
 
 #: Frames over which a played segment eases from the pose the model left (0.27 s at 30 fps: within
-#: a jump's 0.35 s crouch and a lie's 0.8 s lowering, while the paws stay planted).
+#: a jump's 0.35 s crouch and a rest's 0.6-0.8 s settling, while the paws stay planted).
 EASE_FRAMES = 8
 
 
@@ -65,12 +65,14 @@ def scene_surface(name: str, height: float):
     return Surface(name, height, (-1e6, -1e6), (1e6, 1e6), "scene")
 
 
-def builder_at(skeleton, pose: np.ndarray, feet: np.ndarray, height: float, fps: float, rng: np.random.Generator):
+def builder_at(skeleton, pose: np.ndarray, feet: np.ndarray, height: float, fps: float, rng: np.random.Generator,
+               rig=None):
     """A :class:`~pets_usd.synth.behaviours.ClipBuilder` standing where ``pose`` stands, on a surface at
-    ``height``, with its paws' ground points at ``feet`` [4, 3] (lifted onto the surface), and its rig."""
+    ``height``, with its paws' ground points at ``feet`` [4, 3] (lifted onto the surface), and its rig
+    (``rig``, a :class:`~pets_usd.synth.behaviours.CatRig` of ``skeleton``; None: one without a mesh)."""
     from pets_usd.synth.behaviours import CatRig, ClipBuilder
 
-    rig = CatRig(skeleton)
+    rig = CatRig(skeleton) if rig is None else rig
     builder = ClipBuilder(rig, rng, scene_surface("under the pet", height), pose[[0, 2], 3], float(yaw_of(pose[:3, :3])), fps)
     builder.state.feet = np.c_[feet[:, 0], np.full(4, height), feet[:, 2]]
     return rig, builder

@@ -31,6 +31,8 @@ WALK_TWIST = 1.3  # radians a cat turns into a path while setting off (more: it 
 SIT_TAIL_LIFT = 0.2  # radians the tail is raised above the body line when sitting
 LIE_DOWN_S = 0.8  # seconds a lie takes to lower the body onto the surface
 LIE_UP_S = 0.7  # seconds it takes to get up again
+SIT_DOWN_S = 0.6  # seconds a sit takes to lower the rear and pitch the body up
+SIT_UP_S = 0.5  # seconds it takes to stand up again
 
 
 def _smooth(s):
@@ -60,10 +62,15 @@ def _rot_x(angle):
 
 @dataclass
 class CatRig:
-    """What behaviours need to know about the template: skeleton, legs, home paw points."""
+    """What behaviours need to know about the template: skeleton, legs, home paw points.
+
+    ``known_sit_pitch`` gives the sit's pitch (radians) where it was found on another skeleton's mesh
+    (a pet whose motion is solved on the template's legs sits as its own mesh does).
+    """
 
     skeleton: object
     template: object = None
+    known_sit_pitch: float | None = None
     legs: tuple = field(init=False)
     home: np.ndarray = field(init=False)  # [4, 2] paw home points (x, z) in the ground frame
     joint: dict = field(init=False)
@@ -89,6 +96,8 @@ class CatRig:
         Found by bisection on the skinned template (spine, tail and thigh vertices); 0.42 rad
         without a template.
         """
+        if self.known_sit_pitch is not None:
+            return float(self.known_sit_pitch)
         if getattr(self, "_sit_pitch", None) is not None:
             return self._sit_pitch
         if self.template is None:
@@ -327,7 +336,7 @@ class ClipBuilder:
 
     def sit(self, seconds: float, groom: bool = False) -> None:
         """Sit down (rear lowered, body pitched up), hold, stand up. ``groom`` licks a raised forepaw."""
-        n_in, n_out = self._frames(0.6), self._frames(0.5)
+        n_in, n_out = self._frames(SIT_DOWN_S), self._frames(SIT_UP_S)
         n_hold = self._frames(seconds)
         n = n_in + n_hold + n_out
         i = np.arange(n)

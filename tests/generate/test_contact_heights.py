@@ -81,3 +81,21 @@ def test_a_chained_clip_keeps_its_seam_frame_and_falls_from_it(cat):
     assert y[0] == root[0, 1, 3]
     assert abs(y[-1] - (root[0, 1, 3] - 0.2)) < 0.01  # on the floor at the end
     assert (-np.diff(np.diff(y)) * FPS * FPS).max() <= GRAVITY + 1e-6 and y[0] - y[1] <= GRAVITY / FPS**2 + 1e-9
+
+
+def test_a_paw_hanging_over_an_edge_does_not_pull_the_body_off_its_seat(cat):
+    """Standing on a 0.45 m seat with one hind paw just past its corner (where a jump onto it can land):
+    the leg of that paw cannot reach the floor below it, which before capped the body's height by its
+    reach and sank the cat through the seat to the floor (room 4, goal seed 1). The body stays on the seat."""
+    seat = 0.45
+    root, so3 = _stand_glide_stand(cat, seat, 0.0, 0.0, frames=(20, 0, 0))
+    joints = joint_world_positions(cat.skeleton, so3, root)[0]
+    paws = joints[[leg.paw for leg in leg_chains(cat.skeleton)]]
+    hind = paws[np.argmin(paws[:, 0])]  # the rearmost paw (the cat faces +x)
+    edge_x, edge_z = hind[0] + 0.01, hind[2] - np.sign(hind[2]) * 0.01
+    side = (edge_z, 1.0) if hind[2] < 0 else (-1.0, edge_z)  # the half of z without that paw
+    scene = SceneMesh.concat([box((-3, -0.1, -3), (3, 0, 3)), box((edge_x, 0.0, -1), (1.0, seat, 1)),
+                              box((-1.0, 0.0, side[0]), (edge_x, seat, side[1]))])
+    query = SceneQuery(scene, cat.skeleton.body_length)
+    y = ground_root_heights(root, so3, FPS, cat.skeleton, query, keep_first=True)[:, 1, 3]
+    assert np.abs(y - root[:, 1, 3]).max() < 0.01, np.round(y - root[:, 1, 3], 3).tolist()

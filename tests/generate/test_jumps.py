@@ -12,9 +12,10 @@ from pets_usd.core.errors import ConfigError
 from pets_usd.core.kinematics.skinning import joint_world_positions
 from pets_usd.core.motion import BEHAVIOURS
 from pets_usd.core.species.template import default_cat
-from pets_usd.generate.jumps import EASE_FRAMES, jump_clip
+from pets_usd.generate.jumps import EASE_FRAMES, PAW_LENGTH, jump_clip
 from pets_usd.generate.sampling import GenerateConfig, sample_motions, standing_start
 from pets_usd.generate.scene_query import SceneQuery
+from pets_usd.generate.synth_clips import ground_points
 from pets_usd.usd.scene import read_scene_geometry
 from tests.generate.helpers import small_model
 from tests.generate.test_goals import SOFA, furnished_stage
@@ -57,6 +58,10 @@ def test_a_jump_to_the_rim_lands_all_four_paws_on_the_top(sofa_room):
     # each paw has the top under it: the landing moved in past the rim (hind paws 0.17 m behind the origin)
     under = query.support_height(paws[0][:, [0, 2]], np.full(4, TOP + 0.05))
     np.testing.assert_allclose(under, TOP, atol=SOLE_TOL)
+    # and a paw's length of top behind each paw's ground point (facing +Z): the model's next clip shifts
+    # the paws a centimetre or two, and a hind paw on the very rim stepped off it
+    heels = ground_points(sk, root[-1], so3[-1])[:, [0, 2]] - [0.0, PAW_LENGTH * sk.body_scale]
+    np.testing.assert_allclose(query.support_height(heels, np.full(4, TOP + 0.05)), TOP, atol=SOLE_TOL)
     assert root[:, 1, 3].max() > TOP  # a flight above the top, not a climb through the sofa's side
 
 

@@ -48,11 +48,11 @@ def _add_goal_arguments(p) -> None:
     g.add_argument("--shot-goals", metavar="SHOT", help="regenerate toward the /Shot/Goals of an earlier shot (e.g. after moving them); "
                    "to replace that shot, give it as -o too with --force")
     g.add_argument("--no-wander", action="store_true", help="without goals, leave the motion to the model (no wandering)")
-    from pets_usd.core.config import JumpSource, LieSource, choices
+    from pets_usd.core.config import JumpSource, LieSource, SitSource, choices
 
     g.add_argument("--no-rest-expert", action="store_true",
-                   help="the model itself plays the sits, lies and grooms it is directed to (default: the checkpoint's "
-                        "rest expert, where it has one)")
+                   help="the model itself plays the grooms, and the sits and lies of --sits/--lies model, it is directed "
+                        "to (default: the checkpoint's rest expert, where it has one)")
     # GenerateConfig.jumps' default (tests/cli checks it: importing the config here would slow every --help)
     g.add_argument("--jumps", choices=choices(JumpSource), default="ballistic",
                    help="who plays the route's jumps: ballistic = a ballistic jump from the take-off to the landing "
@@ -62,6 +62,10 @@ def _add_goal_arguments(p) -> None:
                    help="who plays the lies: loaf = the body lowered onto the surface, legs folded, and up again when "
                         "the pet moves on (the model does not lie down), model = the motion model's own clips "
                         "(default loaf)")
+    g.add_argument("--sits", choices=choices(SitSource), default="synth",
+                   help="who plays the sits: synth = the rear lowered and the body pitched up where the paws stand, and "
+                        "up again when the pet moves on, model = the motion model's own clips (the rest expert's) "
+                        "(default synth)")
     add_wandering(g)
 
 
@@ -102,7 +106,8 @@ def run(args) -> int:
     cfg = GenerateConfig(samples=args.samples, seconds=args.seconds, seed=args.seed, checkpoint=args.checkpoint,
                          time=args.time, use_cache=not args.no_cache,
                          contact_cleanup=not args.no_contact_cleanup, asset_paths=args.asset_paths, wandering=wandering(args),
-                         jumps=args.jumps, rest_expert=not args.no_rest_expert, lies=args.lies)
+                         jumps=args.jumps, rest_expert=not args.no_rest_expert, lies=args.lies,
+                         sits=args.sits)
     result = generate(args.scene, args.pet, args.output, cfg, start=args.start, auto_start=args.auto_start,
                       force=args.force, progress=not args.quiet, direction=_direction(args), wander=not args.no_wander)
     timings = {**result.timings, "total": time.perf_counter() - t0}

@@ -1,6 +1,8 @@
-"""The synth's lie the sampler plays where the planner asks for one: the body lowered onto the surface
-under the pet (a sofa's top, not the floor beneath it), clips that join exactly, a get-up before the
-model walks on, and the model's own clips only when ``lies="model"`` or where the pet is not there yet."""
+"""The synth's rests the sampler plays where the planner asks for one. A lie: the body lowered onto the
+surface under the pet (a sofa's top, not the floor beneath it), clips that join exactly, a get-up before
+the model walks on, and the model's own clips only when ``lies="model"`` or where the pet is not there
+yet. A sit: the body pitched up with the paws where they stood, read as a sit, and the model's own
+clips with ``sits="model"``."""
 
 from __future__ import annotations
 
@@ -15,12 +17,12 @@ from pets_usd.core.motion import BEHAVIOURS
 from pets_usd.core.species.template import default_cat
 from pets_usd.generate.evaluate_scene import paws_inside
 from pets_usd.generate.goal_metrics import behaviour_at_end
-from pets_usd.generate.lying import LieEpisode, lie_frames
+from pets_usd.generate.resting import RestEpisode, rest_frames, rest_rig
 from pets_usd.generate.sampling import GenerateConfig, sample_motions, standing_start
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.generate.synth_clips import EASE_FRAMES
 from pets_usd.model.locomotion import paw_positions
-from pets_usd.synth.behaviours import LIE_DOWN_S, LIE_UP_S
+from pets_usd.synth.behaviours import LIE_DOWN_S, LIE_UP_S, SIT_DOWN_S, SIT_UP_S, CatRig
 from pets_usd.usd.scene import read_scene_geometry
 from tests.generate.helpers import small_model
 from tests.generate.test_goals import SOFA, furnished_stage
@@ -35,7 +37,7 @@ EASE_SOLE_TOL = 3e-3
 
 @pytest.fixture(scope="module")
 def sofa_room(tmp_path_factory):
-    path = furnished_stage(tmp_path_factory.mktemp("lying") / "room.usda")
+    path = furnished_stage(tmp_path_factory.mktemp("resting") / "room.usda")
     return read_scene_geometry(Usd.Stage.Open(str(path)))
 
 
@@ -59,8 +61,8 @@ def test_a_lie_on_a_top_lowers_the_body_onto_it_and_its_clips_join(sofa_room):
     sk = default_cat().skeleton
     query = SceneQuery(sofa_room, sk.body_length)
     pose, a0 = _standing(sk, SOFA[0][0], TOP, 0.0)
-    lie = LieEpisode(pose, a0, seed=3)
-    root, so3 = lie_frames(sk, lie, 48, FPS, query)
+    lie = RestEpisode("lie", pose, a0, seed=3)
+    root, so3 = rest_frames(sk, lie, 48, FPS, query)
     np.testing.assert_allclose(root[0], pose)
     np.testing.assert_allclose(so3[0], a0)
     assert len(root) == 49
@@ -71,7 +73,7 @@ def test_a_lie_on_a_top_lowers_the_body_onto_it_and_its_clips_join(sofa_room):
     # while easing, the leg angles blend the given ones with the solved ones (both on the top at
     # frame 0): off it by under EASE_SOLE_TOL
     np.testing.assert_allclose(soles[:EASE_FRAMES], TOP, atol=EASE_SOLE_TOL)
-    more, more_so3 = lie_frames(sk, lie.after(48), 48, FPS, query)
+    more, more_so3 = rest_frames(sk, lie.after(48), 48, FPS, query)
     np.testing.assert_allclose(more[0], root[-1], atol=1e-12)
     np.testing.assert_allclose(more_so3[0], so3[-1], atol=1e-12)
 
@@ -80,9 +82,9 @@ def test_getting_up_goes_on_from_where_the_lie_got_to_and_ends_standing(sofa_roo
     sk = default_cat().skeleton
     query = SceneQuery(sofa_room, sk.body_length)
     pose, a0 = _standing(sk, 0.0, 0.0, -1.0)
-    lie = LieEpisode(pose, a0, seed=1)
-    root, so3 = lie_frames(sk, lie, 96, FPS, query)
-    up, up_so3 = lie_frames(sk, lie.after(96), 0, FPS, query, get_up=True)
+    lie = RestEpisode("lie", pose, a0, seed=1)
+    root, so3 = rest_frames(sk, lie, 96, FPS, query)
+    up, up_so3 = rest_frames(sk, lie.after(96), 0, FPS, query, get_up=True)
     np.testing.assert_allclose(up[0], root[-1], atol=1e-12)
     np.testing.assert_allclose(up_so3[0], so3[-1], atol=1e-12)
     assert len(up) - 1 == int(round(LIE_UP_S * FPS))
@@ -90,9 +92,9 @@ def test_getting_up_goes_on_from_where_the_lie_got_to_and_ends_standing(sofa_roo
     np.testing.assert_allclose(_soles(sk, up, up_so3), 0.0, atol=SOLE_TOL)
 
 
-def _planner_lying_at(spot, lie_clips):
+def _planner_lying_at(spot, lie_clips, behaviour="lie"):
     def planner(sample, clip, root_pose):
-        return spot, BEHAVIOURS.index("lie" if clip < lie_clips else "walk")
+        return spot, BEHAVIOURS.index(behaviour if clip < lie_clips else "walk")
     return planner
 
 
@@ -174,3 +176,56 @@ def test_a_pet_with_a_paw_in_furniture_does_not_lie_down_there(sofa_room):
         m = sample_motions(model, sofa_room, cat, where, 37, 1, 0, query=query,
                            goals=_planner_lying_at(where[:3, 3].copy(), 9))[0]
         assert (behaviour_at_end(m, sk, query, window=0.3) == "lie") is lies
+
+
+def test_a_sit_pitches_the_body_up_on_the_paws_where_they_stood_and_stands_up_there(sofa_room):
+    """On the sofa's top the body pitches up to the rig's sit pitch over SIT_DOWN_S, the paws' ground
+    points stay where the pet stood (soles on the top), and the get-up ends where it sat down."""
+    from pets_usd.generate.synth_clips import ground_points
+
+    sk = default_cat().skeleton
+    query = SceneQuery(sofa_room, sk.body_length)
+    pose, a0 = _standing(sk, SOFA[0][0], TOP, 0.0)
+    sit = RestEpisode("sit", pose, a0, seed=2)
+    rig = rest_rig(sk, default_cat())
+    root, so3 = rest_frames(sk, sit, 48, FPS, query, rig=rig)
+    np.testing.assert_allclose(root[0], pose)
+    down = int(round(SIT_DOWN_S * FPS))
+    pitch = np.arcsin(root[:, 1, 2])  # the body's forward axis above the horizontal
+    np.testing.assert_allclose(pitch[down:], CatRig(sk, template=default_cat()).sit_pitch(), atol=1e-9)
+    feet = np.stack([ground_points(sk, r, a) for r, a in zip(root, so3)])
+    still = np.repeat(feet[:1, :, [0, 2]], len(feet), 0)
+    np.testing.assert_allclose(feet[EASE_FRAMES:, :, [0, 2]], still[EASE_FRAMES:], atol=SOLE_TOL)
+    np.testing.assert_allclose(feet[:EASE_FRAMES, :, [0, 2]], still[:EASE_FRAMES], atol=EASE_SOLE_TOL)  # leg angles blend
+    np.testing.assert_allclose(_soles(sk, root, so3)[EASE_FRAMES:], TOP, atol=SOLE_TOL)
+    up, up_so3 = rest_frames(sk, sit.after(48), 0, FPS, query, get_up=True, rig=rig)
+    np.testing.assert_allclose(up[0], root[-1], atol=1e-12)
+    assert len(up) - 1 == int(round(SIT_UP_S * FPS))
+    np.testing.assert_allclose(up[-1], pose, atol=1e-9)
+
+
+def test_the_sampler_sits_where_it_is_asked_unless_the_model_plays_the_sits(sofa_room):
+    """Three sit clips at the pet's spot read as a sit (``sits="synth"``, the default); with
+    ``sits="model"`` the untrained model plays them and does not sit. The rest expert is the model's
+    business: without one, the model plays a sit as any other clip."""
+    model = small_model()
+    cat = default_cat()
+    sk = cat.skeleton
+    query = SceneQuery(sofa_room, sk.body_length)
+    pose, _ = _standing(sk, 0.0, 0.0, -1.0)
+    spot = pose[:3, 3].copy()
+    keep = 12
+    frames = 3 * keep + 1
+    synth = sample_motions(model, sofa_room, cat, pose, frames, 1, 0, query=query,
+                           goals=_planner_lying_at(spot, 3, "sit"))[0]
+    own = sample_motions(model, sofa_room, cat, pose, frames, 1, 0, query=query,
+                         goals=_planner_lying_at(spot, 3, "sit"), sits="model")[0]
+    assert behaviour_at_end(synth, sk, query, window=0.3) == "sit"
+    assert behaviour_at_end(own, sk, query, window=0.3) != "sit"
+    with pytest.raises(ConfigError, match="sits 'perch'"):
+        GenerateConfig(sits="perch")
+    from pets_usd.cli.main import build_parser
+
+    command = ["generate", "--scene", "s.usda", "--pet", "c.usda", "--auto-start", "-o", "o.usda"]
+    assert build_parser().parse_args(command).sits == GenerateConfig().sits
+    assert build_parser().parse_args(command + ["--sits", "model"]).sits == "model"
