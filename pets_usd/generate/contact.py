@@ -8,6 +8,7 @@ planted (slow) paws' soles meet the support surface under them; frames with no p
 relative to take-off and landing; no paw is left below the surface beneath it; a correction that
 jumps for a frame or two (:func:`drop_pops`: a paw alone under a low table top) is dropped, and a
 drop is never faster than a fall (:func:`no_faster_than_falling`: walking off a seat's edge).
+:func:`clear_body` moves a body that walked into furniture (a wall block) horizontally out of it,
 :func:`plant_paws` then re-solves the legs so planted paws rest flat on that surface, and
 :func:`clear_paws` moves a paw that went sideways into furniture (a chair leg, the side of a bed)
 horizontally out of it, which no vertical move can undo.
@@ -295,6 +296,67 @@ def _nearest_free(points: np.ndarray, reach: np.ndarray, inside_fn) -> np.ndarra
         if len(hit):
             r, d = hit[0]
             out[i] = reach[i] * radii[r] * dirs[d]
+    return out
+
+
+#: How far (metres x body scale) the body may be moved out of furniture it walked into: a wall block
+#: the walker drifted 10-30 cm into (room 27's notch).
+BODY_CLEAR_REACH = 0.3
+#: Frames over which that move rises and falls (0.33 s at 30 fps): a drift, not a pop.
+BODY_CLEAR_FRAMES = 10
+
+
+def clear_body(root: np.ndarray, so3: np.ndarray, skeleton: Skeleton, query: SceneQuery,
+               keep_first: bool = False) -> np.ndarray:
+    """Root poses [T, 4, 4] moved horizontally out of furniture the body walked into.
+
+    A frame needs it when a shoulder or hip joint is inside a closed object
+    (:meth:`~pets_usd.generate.scene_query.SceneQuery.enclosed`): no paw move undoes a body inside a
+    wall block. The move is the nearest of :data:`CLEAR_RINGS` rings out to :data:`BODY_CLEAR_REACH`
+    (:data:`CLEAR_DIRECTIONS` directions) at which the shoulders, hips and paws are all clear (else
+    the shoulders and hips), along one direction for each stretch of frames that need it (of those
+    that free its deepest frame soonest, the one most along the body's heading). Each frame takes the largest amount within
+    :data:`BODY_CLEAR_FRAMES` of it, averaged over as many frames either side, so the move rises and
+    falls over that many frames, the rings' steps do not jitter the body, and no frame gets less than
+    it needs. ``keep_first``: frame 0 (a chained clip's seam) stays, and the move ramps in from it.
+    """
+    from scipy.ndimage import maximum_filter1d, uniform_filter1d
+
+    legs = leg_chains(skeleton)
+    body = [leg.upper for leg in legs]
+    points = joint_world_positions(skeleton, so3, root)[:, body + [leg.paw for leg in legs]]  # [T, 8, 3]
+    t = len(points)
+    need = query.enclosed(points[:, : len(body)].reshape(-1, 3))[0].reshape(t, len(body)).any(1)
+    if not need.any():
+        return root
+    angles = 2 * np.pi * np.arange(CLEAR_DIRECTIONS) / CLEAR_DIRECTIONS
+    dirs = np.stack([np.cos(angles), np.zeros_like(angles), np.sin(angles)], 1)
+    radii = BODY_CLEAR_REACH * skeleton.body_scale * np.arange(1, CLEAR_RINGS + 1) / CLEAR_RINGS
+    idx = np.flatnonzero(need)
+    tried = points[idx, None, None] + radii[None, :, None, None, None] * dirs[None, None, :, None]  # [N, R, D, 8, 3]
+    inside = query.enclosed(tried.reshape(-1, 3))[0].reshape(tried.shape[:4])
+    free = np.where((~inside).all(3).any((1, 2))[:, None, None], (~inside).all(3), (~inside[..., : len(body)]).all(3))
+    # the ring [N, D] at which each direction first frees a frame (R: none within reach)
+    ring = np.where(free.any(1), free.argmax(1), CLEAR_RINGS)
+    k = BODY_CLEAR_FRAMES
+    move = np.zeros((t, 3))
+    # one direction per stretch of frames that need a move (stretches whose moves would overlap
+    # are one), so the per-frame amounts can be widened and averaged without cutting any of
+    # them: of those that free its deepest frame soonest, the one most along the body's heading there
+    # (a move out of a wall should not undo the walk)
+    runs = np.split(np.arange(len(idx)), np.flatnonzero(np.diff(idx) > 4 * k + 1) + 1)  # moves never overlap
+    for run in runs:
+        deepest = run[np.argmax(ring[run].min(1))]
+        soonest = np.flatnonzero(ring[deepest] == ring[deepest].min())
+        d = int(soonest[np.argmax(dirs[soonest] @ root[idx[deepest], :3, 2])])
+        amount = np.zeros(t)
+        amount[idx[run]] = radii[np.minimum(ring[run, d], CLEAR_RINGS - 1)]
+        widened = maximum_filter1d(amount, size=2 * k + 1, mode="constant")
+        move += uniform_filter1d(widened, size=2 * k + 1, mode="constant")[:, None] * dirs[d]
+    if keep_first:
+        move *= np.clip(np.arange(t) / k, 0.0, 1.0)[:, None]
+    out = root.copy()
+    out[:, :3, 3] += move
     return out
 
 

@@ -41,7 +41,7 @@ class GenerateConfig:
         time: time code at which the scene's transforms are read (None = earliest).
         use_cache: reuse the cached scene geometry of an unchanged stage.
         contact_cleanup: after each clip, move the root vertically so planted paws rest on the
-            support surface and move paws that went into furniture out of it, and keep the best of
+            support surface, move a body and paws that went into furniture out of it, and keep the best of
             :data:`SCENE_CANDIDATES` latent draws (see :mod:`pets_usd.generate.contact`); False = the
             raw model output, one draw per clip (on a pet whose legs are not the template's,
             retargeted onto its legs).
@@ -460,16 +460,17 @@ def _kept_clip(skeleton, source, query, fps: float, world: np.ndarray, art: np.n
     """What a decoded clip (root poses [F, 4, 4], the model's joint angles [F, J, 3]) becomes on the pet:
     (root poses, joint angles, which paws [F, 4] are inside furniture or None when not tested),
     retargeted onto its legs (``source`` not None) and, with a ``query``, through the contact clean-up
-    (:func:`~pets_usd.generate.contact.ground_root_heights`, :func:`~pets_usd.generate.contact.plant_paws`,
-    :func:`~pets_usd.generate.contact.clear_paws`)."""
+    (:func:`~pets_usd.generate.contact.ground_root_heights`, :func:`~pets_usd.generate.contact.clear_body`,
+    :func:`~pets_usd.generate.contact.plant_paws`, :func:`~pets_usd.generate.contact.clear_paws`)."""
     from pets_usd.core.kinematics.retarget import retarget_legs
-    from pets_usd.generate.contact import clear_paws, ground_root_heights, plant_paws
+    from pets_usd.generate.contact import clear_body, clear_paws, ground_root_heights, plant_paws
 
     if source is not None:
         art = retarget_legs(skeleton, world, art, source)
     inside = None
     if query is not None:
         world = ground_root_heights(world, art, fps, skeleton, query, keep_first=True)
+        world = clear_body(world, art, skeleton, query, keep_first=True)
         art = plant_paws(world, art, fps, skeleton, query)
         art, inside = clear_paws(world, art, fps, skeleton, query)
     return world, art, inside

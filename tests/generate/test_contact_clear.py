@@ -152,3 +152,39 @@ def test_an_automatic_start_is_on_the_widest_walkable_ground():
     assert _widest_start(np.array([behind, inside]), query, 0.3 / 0.45, None) == 1
     assert _widest_start(np.array([inside, behind]), query, 0.3 / 0.45, None) == 0
     assert _widest_start(np.array([behind]), query, 0.3 / 0.45, None) == 0
+
+
+def test_a_body_that_drifts_into_a_wall_block_is_moved_out_of_it_smoothly(cat):
+    """Walking along +z past a tall block whose side is at x = 0.3, drifting 0.15 m into it and out again
+    (what the walker did at room 27's notch): the clean-up moves the body out, so no shoulder, hip or
+    paw is inside in any frame, by no more than BODY_CLEAR_REACH, without a step larger than a linear
+    ramp over BODY_CLEAR_FRAMES gives; frames far from the block and the seam frame stay as they were."""
+    from pets_usd.generate.contact import BODY_CLEAR_FRAMES, BODY_CLEAR_REACH, clear_body
+
+    frames = 90
+    root, so3 = _standing(cat, frames)
+    root[:, 2, 3] = np.linspace(0.0, 1.8, frames)
+    drift = 0.15 * np.sin(np.linspace(0.0, np.pi, frames)) ** 2  # 0 at both ends, 0.15 m at the middle
+    wall_x = 0.3
+    root[:, 0, 3] = wall_x - 0.12 + drift  # the hips and shoulders (5-6 cm aside) start 6 cm clear
+    query = SceneQuery(SceneMesh.concat([FLOOR, box((wall_x, 0.0, -1.0), (2.0, 2.5, 3.0))]), cat.skeleton.body_length)
+    legs = leg_chains(cat.skeleton)
+    body = [leg.upper for leg in legs] + [leg.paw for leg in legs]
+
+    def inside(r):
+        return query.enclosed(joint_world_positions(cat.skeleton, so3, r)[:, body].reshape(-1, 3))[0].reshape(frames, -1)
+
+    assert inside(root).any(1).sum() > frames // 3  # the set-up: a long stretch inside
+    out = clear_body(root, so3, cat.skeleton, query, keep_first=True)
+    assert not inside(out).any()
+    move = out[:, :3, 3] - root[:, :3, 3]
+    assert np.abs(move[:, 1]).max() == 0.0 and np.linalg.norm(move, axis=1).max() <= BODY_CLEAR_REACH + 1e-9
+    assert np.array_equal(out[0], root[0]) and np.array_equal(out[:, :3, :3], root[:, :3, :3])
+    # a move averaged over 2k + 1 frames changes per frame by at most the gap between two moves of the
+    # reach, over 2k + 1; ramping in from the seam by at most the reach over k
+    k = BODY_CLEAR_FRAMES
+    step = max(2 * BODY_CLEAR_REACH / (2 * k + 1), BODY_CLEAR_REACH / k)
+    assert np.linalg.norm(np.diff(move, axis=0), axis=1).max() <= step + 1e-9
+    clear = ~inside(root).any(1)
+    far = np.flatnonzero(clear)[[0, -1]]  # the first and last frames, well before and after the block
+    np.testing.assert_array_equal(out[far], root[far])
