@@ -120,4 +120,6 @@ def rest_rig(skeleton, template):
     """
     from pets_usd.synth.behaviours import CatRig
 
+    if skeleton is template.skeleton:  # the pitch is found when a sit first needs it
+        return CatRig(skeleton, template)
     return CatRig(skeleton, known_sit_pitch=CatRig(template.skeleton, template).sit_pitch())

@@ -343,7 +343,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     source = source_skeleton(template.skeleton) if needs_retarget(template.skeleton) else None
     draws = max(1, int(candidates if candidates is not None else (SCENE_CANDIDATES if query is not None else 1)))
     model_skeleton = template.skeleton if source is None else source
-    rig = rest_rig(model_skeleton, template) if "sit" in played_rests else None
+    rig = rest_rig(model_skeleton, template) if "sit" in played_rests else None  # the rests' sit pitch
     motions = []
     bar = None
     if progress:
