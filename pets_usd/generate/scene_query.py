@@ -365,7 +365,7 @@ class SceneQuery:
         joints = _template_paw_joints() * scale  # [4, 3]: x across, y above the surface, z along the body
         paws_at = np.array([p[0], h, p[2]]) + joints[:, :1] * side + joints[:, 1:2] * UP + joints[:, 2:] * fwd
         if self.enclosed(paws_at)[0].any():
-            return StartCheck(False, h, "a paw would stand inside an obstacle")
+            return StartCheck(False, h, "so close to an obstacle that a paw would stand inside it")
         return StartCheck(True, float(h))
 
     def free_distance(self, position: np.ndarray, yaw: float, max_distance: float = 3.0) -> float:

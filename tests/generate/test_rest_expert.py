@@ -59,8 +59,9 @@ def test_the_expert_plays_the_rest_clips_only(checkpoint, tmp_path):
         return goals
 
     frames = 3 * keep + 1
+    # sits="model": the synth plays sits by default (resting.py), the expert only where the model would
     run = lambda rest, model: sample_motions(base, scene, cat, np.eye(4), frames, 1, 0, goals=planner(rest),
-                                            rest_model=model)[0]
+                                            rest_model=model, sits="model")[0]
     plain, rested = run("sit", None), run("sit", expert)
     assert np.array_equal(plain.root[: keep + 1], rested.root[: keep + 1])  # the walk clip is the model's
     assert np.abs(plain.root[keep + 1:, :3, 3] - rested.root[keep + 1:, :3, 3]).max() > 1e-6
@@ -101,9 +102,9 @@ def test_the_shipped_expert_is_its_recipe_fine_tuned_from_the_shipped_model():
 
 
 def test_the_shipped_expert_sits_where_the_walker_stands(tmp_path):
-    """``generate --goal -0.5,0,1 --behavior sit`` on the sample room (12 s, seed 0): with the rest
-    expert the cat ends sitting, read from its root (nose-up pitch over the last 0.5 s); the shipped
-    walker alone ends standing. Of three such goals in this room the expert sat at two, the walker at
+    """``generate --goal -0.5,0,1 --behavior sit --sits model`` on the sample room (12 s, seed 0): with
+    the rest expert the cat ends sitting, read from its root (nose-up pitch over the last 0.5 s); the
+    shipped walker alone ends standing; the synth's sit (the default) ends sitting. Of three such goals in this room the expert sat at two, the walker at
     none."""
     from pathlib import Path
 
@@ -116,9 +117,12 @@ def test_the_shipped_expert_sits_where_the_walker_stands(tmp_path):
     sk = default_cat().skeleton
     query = SceneQuery(read_scene_geometry(Usd.Stage.Open(str(room))), sk.body_length)
     read = {}
-    for use in (True, False):
-        res = generate(room, cat, tmp_path / f"shot_{use}.usda", GenerateConfig(samples=1, seconds=12, seed=0, rest_expert=use),
+    # the model's own sits (--sits model), with and without the expert; then the default, the synth's
+    # sit, which needs neither
+    for name, use, sits in (("expert", True, "model"), ("walker", False, "model"), ("synth", False, "synth")):
+        res = generate(room, cat, tmp_path / f"shot_{name}.usda",
+                       GenerateConfig(samples=1, seconds=12, seed=0, rest_expert=use, sits=sits),
                        start="0,0,0,0", direction=Direction.from_goals([("goal", "-0.5,0,1")], "sit"))
         assert [lab for _, _, lab in res.plan.planner.log[0]][-1] == "sit"  # it arrived and was asked to sit
-        read[use] = behaviour_at_end(res.motions["sample_0"], sk, query)
-    assert read == {True: "sit", False: "idle"}
+        read[name] = behaviour_at_end(res.motions["sample_0"], sk, query)
+    assert read == {"expert": "sit", "walker": "idle", "synth": "sit"}

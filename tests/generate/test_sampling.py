@@ -233,7 +233,9 @@ def test_of_the_latent_draws_one_that_walks_off_its_surface_is_kept_last_unless_
     off = np.repeat(pose[None], frames, 0)
     off[:, 2, 3] = np.linspace(0.9, 1.03, frames)  # over the shelf's edge at z = 1
     stays = off.copy()
-    stays[:, 2, 3] = np.linspace(0.2, 0.33, frames)  # its forepaws into the block
+    # its forepaws into the block, and its body so far in that moving it out (clear_body's 0.3 m) leaves
+    # paws inside
+    stays[:, 2, 3] = np.linspace(0.3, 0.43, frames)
     arts = np.repeat(a0[None, None], 2, 0).repeat(frames, 1)
     kept = functools.partial(_kept_clip, sk, None, query, 30.0)
     (fell, fell_art, _), (stayed, stayed_art, _) = kept(off, arts[0]), kept(stays, arts[1])
