@@ -435,6 +435,9 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                 g, a = g[pick : pick + 1], a[pick : pick + 1]
                 prefix = relative_steps(g[:, keep:])[0]  # what this clip planned past the seam
                 g, a = g[:, : keep + 1], a[:, : keep + 1]
+                arrived = _arrival_frame(world, goal, template.skeleton.body_scale) if wanted in played_rests else None
+                if arrived is not None:  # the clip ends where the pet reaches its rest's spot: the rest starts there
+                    world, art, a, prefix = world[: arrived + 1], art[: arrived + 1], a[:, : arrived + 1], None
                 a0, a_prev = a[0, -1].numpy(), a[0, -2].numpy()
                 chained(world, art)
         root = np.concatenate(roots)[:num_frames]
@@ -512,6 +515,19 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
         if count == 0:
             break
     return best[1], best[2]
+
+
+def _arrival_frame(world: np.ndarray, goal, body_scale: float) -> int | None:
+    """The frame at which root poses ``world`` [F, 4, 4] come within the planner's arrival distance
+    (:data:`pets_usd.generate.goals.ARRIVE`) of ``goal`` [3], horizontally; None: they do not, only
+    at the last frame, or were there from the first (where a rest was not started: a paw would be in
+    furniture). A clip that arrives is cut there, so its rest does not wait for the next clip."""
+    from pets_usd.generate.goals import ARRIVE
+
+    near = np.hypot(world[:, 0, 3] - goal[0], world[:, 2, 3] - goal[2]) <= ARRIVE * body_scale
+    if near[0] or not near[1:-1].any():
+        return None
+    return int(np.argmax(near))
 
 
 def _rest_here(skeleton, behaviour: str, pose: np.ndarray, articulation: np.ndarray, goal, rng: np.random.Generator,

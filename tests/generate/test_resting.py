@@ -229,3 +229,21 @@ def test_the_sampler_sits_where_it_is_asked_unless_the_model_plays_the_sits(sofa
     command = ["generate", "--scene", "s.usda", "--pet", "c.usda", "--auto-start", "-o", "o.usda"]
     assert build_parser().parse_args(command).sits == GenerateConfig().sits
     assert build_parser().parse_args(command + ["--sits", "model"]).sits == "model"
+
+
+def test_a_clip_that_reaches_its_rest_spot_is_cut_where_it_arrives():
+    """Walking onto a spot it is to sit or lie at, the clip ends at the first frame within the planner's
+    arrival distance, so the rest starts there rather than a whole clip later (sits and lies had
+    arrived too late to settle before the shot ended). A clip that starts there (a rest refused for a
+    paw in furniture) or arrives only at its last frame is not cut."""
+    from pets_usd.generate.goals import ARRIVE
+    from pets_usd.generate.sampling import _arrival_frame
+
+    world = np.repeat(np.eye(4)[None], 13, 0)
+    world[:, 2, 3] = np.linspace(0.0, 0.6, 13)  # 5 cm a frame towards z = 0.6
+    goal = np.array([0.0, 0.0, 0.62])  # within ARRIVE (0.15 m) from z = 0.47 on: frame 10, z = 0.5
+    first = int(np.flatnonzero(goal[2] - world[:, 2, 3] <= ARRIVE)[0])
+    assert _arrival_frame(world, goal, 1.0) == first == 10
+    assert _arrival_frame(world, np.array([0.0, 0.0, 0.05]), 1.0) is None  # there from the first frame
+    assert _arrival_frame(world, np.array([0.0, 0.0, 0.6 + ARRIVE - 0.01]), 1.0) is None  # only the last
+    assert _arrival_frame(world, np.array([0.0, 0.0, 2.0]), 1.0) is None  # not reached
