@@ -280,12 +280,17 @@ CLEAR_DIRECTIONS = 16
 CLEAR_RINGS = 8
 
 
+def _clear_directions() -> np.ndarray:
+    """The :data:`CLEAR_DIRECTIONS` horizontal unit vectors [D, 3] a free spot is looked for along."""
+    angles = 2 * np.pi * np.arange(CLEAR_DIRECTIONS) / CLEAR_DIRECTIONS
+    return np.stack([np.cos(angles), np.zeros_like(angles), np.sin(angles)], 1)
+
+
 def _nearest_free(points: np.ndarray, reach: np.ndarray, inside_fn) -> np.ndarray:
     """Horizontal offset [N, 3] from each point [N, 3] to the nearest spot (of :data:`CLEAR_RINGS` rings
     out to ``reach`` [N], :data:`CLEAR_DIRECTIONS` directions) that is not inside furniture and whose
     next ring outwards is not either (a spot with room, not a sliver); zero where none is."""
-    angles = 2 * np.pi * np.arange(CLEAR_DIRECTIONS) / CLEAR_DIRECTIONS
-    dirs = np.stack([np.cos(angles), np.zeros_like(angles), np.sin(angles)], 1)  # [D, 3]
+    dirs = _clear_directions()
     radii = np.arange(1, CLEAR_RINGS + 2) / CLEAR_RINGS  # [R + 1], the last ring only checks room beyond
     spots = points[:, None, None] + reach[:, None, None, None] * radii[None, :, None, None] * dirs[None, None]
     free = ~inside_fn(spots)  # [N, R + 1, D]
@@ -315,10 +320,10 @@ def clear_body(root: np.ndarray, so3: np.ndarray, skeleton: Skeleton, query: Sce
     wall block. The move is the nearest of :data:`CLEAR_RINGS` rings out to :data:`BODY_CLEAR_REACH`
     (:data:`CLEAR_DIRECTIONS` directions) at which the shoulders, hips and paws are all clear (else
     the shoulders and hips), along one direction for each stretch of frames that need it (of those
-    that free its deepest frame soonest, the one most along the body's heading). Each frame takes the largest amount within
-    :data:`BODY_CLEAR_FRAMES` of it, averaged over as many frames either side, so the move rises and
-    falls over that many frames, the rings' steps do not jitter the body, and no frame gets less than
-    it needs. ``keep_first``: frame 0 (a chained clip's seam) stays, and the move ramps in from it.
+    that free its deepest frame soonest, the one most along the body's heading). Each frame takes the
+    largest amount within :data:`BODY_CLEAR_FRAMES` of it, averaged over as many frames either side,
+    so the move rises and falls over that many frames, the rings' steps do not jitter the body, and
+    no frame gets less than it needs. ``keep_first``: frame 0 (a chained clip's seam) stays, and the move ramps in from it.
     """
     from scipy.ndimage import maximum_filter1d, uniform_filter1d
 
@@ -329,8 +334,7 @@ def clear_body(root: np.ndarray, so3: np.ndarray, skeleton: Skeleton, query: Sce
     need = query.enclosed(points[:, : len(body)].reshape(-1, 3))[0].reshape(t, len(body)).any(1)
     if not need.any():
         return root
-    angles = 2 * np.pi * np.arange(CLEAR_DIRECTIONS) / CLEAR_DIRECTIONS
-    dirs = np.stack([np.cos(angles), np.zeros_like(angles), np.sin(angles)], 1)
+    dirs = _clear_directions()
     radii = BODY_CLEAR_REACH * skeleton.body_scale * np.arange(1, CLEAR_RINGS + 1) / CLEAR_RINGS
     idx = np.flatnonzero(need)
     tried = points[idx, None, None] + radii[None, :, None, None, None] * dirs[None, None, :, None]  # [N, R, D, 8, 3]

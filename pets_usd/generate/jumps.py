@@ -46,8 +46,7 @@ def landing_spot(query, rig, take_off: np.ndarray, landing: np.ndarray, height: 
     spots along the jump's line within :data:`LANDING_SHIFT` of ``landing``, the nearest to it where the
     cat (``rig``: a :class:`~pets_usd.synth.behaviours.CatRig`) facing that way has all four home paws,
     with :data:`PAW_LENGTH` of surface ahead of and behind each, on the surface at ``height``, farther
-    ones first on a tie
-    (none: the one with the most paws on it, the nearest of those)."""
+    ones first on a tie (none: the one with the most paws on it, the nearest of those)."""
     from pets_usd.synth.gait import ground_to_world
 
     d = landing - take_off

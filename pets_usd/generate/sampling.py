@@ -517,14 +517,21 @@ def _fewest_paws_inside(worlds: list[np.ndarray], arts: np.ndarray, model_skelet
     return best[1], best[2]
 
 
+def _at_spot(positions: np.ndarray, goal, body_scale: float) -> np.ndarray:
+    """bool [N]: positions [N, 3] within the planner's arrival distance
+    (:data:`pets_usd.generate.goals.ARRIVE`) of ``goal`` [3], horizontally."""
+    from pets_usd.generate.goals import ARRIVE
+
+    d = np.asarray(positions, dtype=np.float64)[:, [0, 2]] - np.asarray(goal, dtype=np.float64)[[0, 2]]
+    return np.hypot(d[:, 0], d[:, 1]) <= ARRIVE * body_scale
+
+
 def _arrival_frame(world: np.ndarray, goal, body_scale: float) -> int | None:
     """The frame at which root poses ``world`` [F, 4, 4] come within the planner's arrival distance
     (:data:`pets_usd.generate.goals.ARRIVE`) of ``goal`` [3], horizontally; None: they do not, only
     at the last frame, or were there from the first (where a rest was not started: a paw would be in
     furniture). A clip that arrives is cut there, so its rest does not wait for the next clip."""
-    from pets_usd.generate.goals import ARRIVE
-
-    near = np.hypot(world[:, 0, 3] - goal[0], world[:, 2, 3] - goal[2]) <= ARRIVE * body_scale
+    near = _at_spot(world[:, :3, 3], goal, body_scale)
     if near[0] or not near[1:-1].any():
         return None
     return int(np.argmax(near))
@@ -538,11 +545,10 @@ def _rest_here(skeleton, behaviour: str, pose: np.ndarray, articulation: np.ndar
     (the clip walks on towards it), or with a paw of the settled body inside furniture ``frames`` on
     (an edge it stands at). ``rig``: :func:`~pets_usd.generate.resting.rest_frames`'."""
     from pets_usd.generate.evaluate_scene import paws_inside
-    from pets_usd.generate.goals import ARRIVE
     from pets_usd.generate.resting import RestEpisode, rest_frames
     from pets_usd.model.locomotion import paw_positions
 
-    if np.hypot(*(pose[[0, 2], 3] - np.asarray(goal, float)[[0, 2]])) > ARRIVE * skeleton.body_scale:
+    if not _at_spot(pose[None, :3, 3], goal, skeleton.body_scale)[0]:
         return None, None
     episode = RestEpisode(behaviour, pose, articulation, int(rng.integers(2**62)))
     if query is None:
@@ -554,21 +560,11 @@ def _rest_here(skeleton, behaviour: str, pose: np.ndarray, articulation: np.ndar
 
 
 def standing_start(skeleton, start_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The corpus's standing pose at ``start_pose`` (root on the support surface): root [4, 4], so3 [J, 3].
+    """:func:`pets_usd.core.kinematics.legs.standing_start`: the corpus's standing pose at ``start_pose``,
+    root [4, 4] and so3 [J, 3] (imported when called: the kinematics package loads torch)."""
+    from pets_usd.core.kinematics.legs import standing_start as stand
 
-    Clips in the training corpus start standing with the body lowered by the synth's standing
-    crouch and the legs bent to keep the paws flat on the surface; starting the same way keeps
-    generation inside the training distribution. The pet stands on its own legs
-    (:func:`pets_usd.core.kinematics.legs.standing_pose`): its paws on the surface under its rest
-    wrists and ankles, its body lowered by the template's crouch scaled by its own legs.
-    """
-    from pets_usd.core.kinematics.legs import leg_chains, solve_legs, standing_pose
-
-    legs = leg_chains(skeleton)
-    root, ground = standing_pose(skeleton, start_pose)
-    paw_rot = np.repeat(start_pose[None, None, :3, :3], len(legs), 1)
-    so3 = solve_legs(skeleton, legs, root[None], np.zeros((1, skeleton.num_joints, 3)), ground[None], paw_rot)
-    return root, so3[0]
+    return stand(skeleton, start_pose)
 
 
 def _orthonormal(m: np.ndarray) -> np.ndarray:

@@ -171,17 +171,14 @@ def _template_paws() -> np.ndarray:
 @lru_cache(maxsize=1)
 def _template_paw_joints() -> np.ndarray:
     """Paw joints [4, 3] of the template cat standing on a surface at height 0 at the origin, facing +z
-    (:func:`pets_usd.core.kinematics.legs.standing_pose`, its legs solved onto the surface)."""
-    from pets_usd.core.kinematics.legs import leg_chains, solve_legs, standing_pose
+    (:func:`pets_usd.core.kinematics.legs.standing_start`, as generation starts it)."""
+    from pets_usd.core.kinematics.legs import standing_start
     from pets_usd.core.kinematics.skinning import joint_world_positions
     from pets_usd.core.species.quad import quad_skeleton
 
     tpl = quad_skeleton()
-    legs = leg_chains(tpl)
-    root, ground = standing_pose(tpl, np.eye(4))
-    so3 = solve_legs(tpl, legs, root[None], np.zeros((1, tpl.num_joints, 3)), ground[None],
-                     np.repeat(np.eye(3)[None, None], len(legs), 1))
-    return np.asarray(joint_world_positions(tpl, so3, root[None]))[0, list(tpl.paw_joints)]
+    root, so3 = standing_start(tpl, np.eye(4))
+    return np.asarray(joint_world_positions(tpl, so3[None], root[None]))[0, list(tpl.paw_joints)]
 
 
 class SceneQuery:

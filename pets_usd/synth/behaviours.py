@@ -64,8 +64,9 @@ def _rot_x(angle):
 class CatRig:
     """What behaviours need to know about the template: skeleton, legs, home paw points.
 
-    ``known_sit_pitch`` gives the sit's pitch (radians) where it was found on another skeleton's mesh
-    (a pet whose motion is solved on the template's legs sits as its own mesh does).
+    ``known_sit_pitch`` is the sit's pitch (radians) once :meth:`sit_pitch` has found it, or given where
+    it was found on another skeleton's mesh (a pet whose motion is solved on the template's legs sits
+    as its own mesh does).
     """
 
     skeleton: object
@@ -98,11 +99,9 @@ class CatRig:
         """
         if self.known_sit_pitch is not None:
             return float(self.known_sit_pitch)
-        if getattr(self, "_sit_pitch", None) is not None:
-            return self._sit_pitch
         if self.template is None:
-            self._sit_pitch = 0.42
-            return self._sit_pitch
+            self.known_sit_pitch = 0.42
+            return self.known_sit_pitch
         from pets_usd.core.kinematics.skinning import pose_points
 
         tpl = self.template
@@ -126,7 +125,7 @@ class CatRig:
         for _ in range(12):
             mid = (lo + hi) / 2
             lo, hi = (mid, hi) if lowest(mid) > 0.012 else (lo, mid)
-        self._sit_pitch = lo
+        self.known_sit_pitch = lo
         return lo
 
 

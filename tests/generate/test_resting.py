@@ -92,6 +92,14 @@ def test_getting_up_goes_on_from_where_the_lie_got_to_and_ends_standing(sofa_roo
     np.testing.assert_allclose(_soles(sk, up, up_so3), 0.0, atol=SOLE_TOL)
 
 
+def _on_the_floor(sofa_room):
+    """The small untrained model, the template cat, its skeleton, the room's query, and the cat standing
+    on the floor 1 m in front of the sofa with that spot as its rest's."""
+    cat = default_cat()
+    pose, _ = _standing(cat.skeleton, 0.0, 0.0, -1.0)
+    return small_model(), cat, cat.skeleton, SceneQuery(sofa_room, cat.skeleton.body_length), pose, pose[:3, 3].copy()
+
+
 def _planner_lying_at(spot, lie_clips, behaviour="lie"):
     def planner(sample, clip, root_pose):
         return spot, BEHAVIOURS.index(behaviour if clip < lie_clips else "walk")
@@ -102,12 +110,7 @@ def test_the_sampler_lies_where_it_is_asked_and_gets_up_when_the_planner_moves_o
     """Three lie clips, then walk clips to the same spot: the motion reads as a lie at the end of the
     lie (with an untrained model, which does not lower the body, it does not), and the get-up ends
     at the standing height before the model goes on."""
-    model = small_model()
-    cat = default_cat()
-    sk = cat.skeleton
-    query = SceneQuery(sofa_room, sk.body_length)
-    pose, _ = _standing(sk, 0.0, 0.0, -1.0)
-    spot = pose[:3, 3].copy()
+    model, cat, sk, query, pose, spot = _on_the_floor(sofa_room)
     keep = 12  # chain_stride of the small model's 16 steps
     lay = 3 * keep + 1  # longer than the lowering, so the get-up starts from the full lie
     frames = lay + int(round(LIE_UP_S * FPS)) + 2 * keep
@@ -208,12 +211,7 @@ def test_the_sampler_sits_where_it_is_asked_unless_the_model_plays_the_sits(sofa
     """Three sit clips at the pet's spot read as a sit (``sits="synth"``, the default); with
     ``sits="model"`` the untrained model plays them and does not sit. The rest expert is the model's
     business: without one, the model plays a sit as any other clip."""
-    model = small_model()
-    cat = default_cat()
-    sk = cat.skeleton
-    query = SceneQuery(sofa_room, sk.body_length)
-    pose, _ = _standing(sk, 0.0, 0.0, -1.0)
-    spot = pose[:3, 3].copy()
+    model, cat, sk, query, pose, spot = _on_the_floor(sofa_room)
     keep = 12
     frames = 3 * keep + 1
     synth = sample_motions(model, sofa_room, cat, pose, frames, 1, 0, query=query,

@@ -184,6 +184,22 @@ def standing_pose(skeleton, start_pose: np.ndarray) -> tuple[np.ndarray, np.ndar
     return root, world_ground
 
 
+def standing_start(skeleton, start_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The corpus's standing pose at ``start_pose`` (root on the support surface): root [4, 4], so3 [J, 3].
+
+    Clips in the training corpus start standing with the body lowered by the synth's standing
+    crouch and the legs bent to keep the paws flat on the surface; starting the same way keeps
+    generation inside the training distribution. The pet stands on its own legs
+    (:func:`standing_pose`): its paws on the surface under its rest
+    wrists and ankles, its body lowered by the template's crouch scaled by its own legs.
+    """
+    legs = leg_chains(skeleton)
+    root, ground = standing_pose(skeleton, start_pose)
+    paw_rot = np.repeat(start_pose[None, None, :3, :3], len(legs), 1)
+    so3 = solve_legs(skeleton, legs, root[None], np.zeros((1, skeleton.num_joints, 3)), ground[None], paw_rot)
+    return root, so3[0]
+
+
 def _normalise(v: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit vectors [..., 3] along ``v`` (``fallback`` where ``v`` is ~0) and the lengths [..., 1]."""
     n = np.linalg.norm(v, axis=-1, keepdims=True)
