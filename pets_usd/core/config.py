@@ -38,6 +38,8 @@ JumpSource = Literal["ballistic", "model"]
 LieSource = Literal["loaf", "model"]
 #: Who plays a generated shot's sits: the synth's sit (rear lowered, body pitched up), or the motion model.
 SitSource = Literal["synth", "model"]
+#: Who turns a standing pet towards a goal behind it: the synth's turn in place, or the motion model.
+TurnSource = Literal["synth", "model"]
 
 
 def choices(literal) -> tuple[str, ...]:

@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from pets_usd.core.motion import JUMP_BEHAVIOURS
-from pets_usd.generate.synth_clips import (EASE_FRAMES, builder_at, check_pose, eased_and_solved, ground_points,
-                                           scene_surface, surface_under)
+from pets_usd.generate.synth_clips import (EASE_FRAMES, builder_at, check_pose, eased_and_solved, frames_with_paw_inside,
+                                           ground_points, other_way_round, scene_surface, surface_under)
 
 __all__ = ["EASE_FRAMES", "LANDING_SHIFT", "LANDING_TOLERANCE", "jump_clip", "landing_spot"]
 
@@ -90,7 +90,9 @@ def jump_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, landing: np.
         fps: frame rate.
         rng: draws the tail's sway phase and the look-around of a turn.
         query: a :class:`~pets_usd.generate.scene_query.SceneQuery`: the take-off and landing
-            heights are the scene's surfaces under the paws and under ``landing``.
+            heights are the scene's surfaces under the paws and under ``landing``, and a turn to face
+            the landing that puts a paw joint inside furniture goes the other way round where that
+            puts fewer (the bedroom's bench beside its bed, session 18).
 
     Raises:
         ValueError: a label that is not a jump, or shapes that do not match the skeleton.
@@ -115,7 +117,18 @@ def jump_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, landing: np.
     if query is not None:
         found = query.support_height(landing[None, [0, 2]], np.array([landing[1] + 0.3 * skeleton.body_scale]))[0]
         h1 = float(found) if np.isfinite(found) else h1
-    rig, builder = builder_at(skeleton, pose, feet, h0, fps, rng)
+    phase = rng.integers(2**62)
+    rig, builder = builder_at(skeleton, pose, feet, h0, fps, np.random.default_rng(phase))
     land_xz = landing[[0, 2]] if query is None else landing_spot(query, rig, pose[[0, 2], 3], landing[[0, 2]], h1)
-    builder.jump(land_xz, scene_surface("landing", h1), label)
-    return eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)
+    best = None
+    # with a query, a turn before the take-off that puts a paw inside furniture goes the other way round
+    for way in (0,) if query is None else (0, other_way_round(pose, land_xz)):
+        rig, builder = builder_at(skeleton, pose, feet, h0, fps, np.random.default_rng(phase))
+        builder.jump(land_xz, scene_surface("landing", h1), label, turn_dir=way)
+        root, so3 = eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)
+        inside = 0 if query is None else frames_with_paw_inside(query, skeleton, root, so3)
+        if best is None or inside < best[0]:
+            best = (inside, root, so3)
+        if inside == 0:
+            break
+    return best[1], best[2]

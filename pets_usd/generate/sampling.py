@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pets_usd.core.config import JumpSource, LieSource, SitSource, check_choice
+from pets_usd.core.config import JumpSource, LieSource, SitSource, TurnSource, check_choice
 from pets_usd.core.errors import ConfigError, InputError, PetsError
 from pets_usd.core.io import check_writable, rollback_on_error
 from pets_usd.core.motion import BEHAVIOURS, JUMP_BEHAVIOURS, REST_BEHAVIOURS, Motion, resample
@@ -70,6 +70,9 @@ class GenerateConfig:
         sits: who plays the clips the pet spends sitting: ``"synth"`` (the synth's sit, the rear
             lowered and the body pitched up where the paws stand: :mod:`pets_usd.generate.resting`) or
             ``"model"`` (the model's own clips, the rest expert's where it is on).
+        turns: who turns a standing pet whose next goal lies behind it: ``"synth"`` (the synth's turn
+            in place, then the model walks on: :mod:`pets_usd.generate.turning`; the model turns slowly
+            and then stands) or ``"model"`` (the model's own clips).
     """
 
     samples: int = 3
@@ -88,11 +91,13 @@ class GenerateConfig:
     rest_expert: bool = True
     lies: LieSource = "loaf"
     sits: SitSource = "synth"
+    turns: TurnSource = "synth"
 
     def __post_init__(self):
         check_choice("jumps", self.jumps, JumpSource)
         check_choice("lies", self.lies, LieSource)
         check_choice("sits", self.sits, SitSource)
+        check_choice("turns", self.turns, TurnSource)
 
 
 @dataclass
@@ -262,7 +267,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                    progress: bool = False, timings: dict | None = None, query=None, goals=None,
                    stride: int | None = None, ease_seams: bool = True, candidates: int | None = None,
                    jumps: str = "ballistic", rest_model=None, lies: str = "loaf", sits: str = "synth",
-                   seams: list | None = None) -> list[Motion]:
+                   turns: str = "synth", seams: list | None = None) -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
     Each clip after the first is conditioned on the motion so far (the model's root history and
@@ -304,6 +309,10 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             (:attr:`GenerateConfig.lies`).
         sits: who plays a clip whose goal is labelled ``sit``: ``"synth"``, the synth's sit, as a
             loaf lie is played, or ``"model"`` (:attr:`GenerateConfig.sits`).
+        turns: who turns a standing pet whose goal (a walk's or a trot's) lies more than
+            :data:`~pets_usd.generate.turning.TURN_IN_PLACE` off its heading: ``"synth"``, the synth's
+            turn in place (:func:`~pets_usd.generate.turning.turn_clip`) before the clip, or
+            ``"model"``, the clip itself (:attr:`GenerateConfig.turns`).
         seams: a list that gets, per motion, the frames [S] where its segments join (the first
             frame of each model clip or played jump or rest after the first is the last frame of the one
             before; jumps and rests vary in length, so these are not multiples of ``stride``).
@@ -323,6 +332,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     from pets_usd.data.conditions import ConditionConfig, build_conditions, from_body_units
     from pets_usd.generate.jumps import jump_clip
     from pets_usd.generate.resting import rest_frames, rest_rig
+    from pets_usd.generate.turning import turn_clip, turn_to_set_off
     from pets_usd.model.motion_model import relative_steps
 
     model = _float64_copy(model)
@@ -333,6 +343,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     check_choice("jumps", jumps, JumpSource)
     check_choice("lies", lies, LieSource)
     check_choice("sits", sits, SitSource)
+    check_choice("turns", turns, TurnSource)
     played_rests = {"lie"} if lies == "loaf" else set()
     played_rests |= {"sit"} if sits == "synth" else set()
     cond_cfg = ConditionConfig(n_bg=cfg.num_bg_points, n_limb=cfg.num_limb_points, body_units=cfg.body_units,
@@ -403,6 +414,12 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                 rest = rest.after(keep)
                 timings["sampling"] += time.perf_counter() - t0
             else:
+                heading = (turn_to_set_off(np.concatenate(roots), goal, cfg.fps, template.skeleton.body_scale)
+                           if turns == "synth" and wanted in SET_OFF_BEHAVIOURS else None)
+                turn = None if heading is None else turn_clip(model_skeleton, pose, a0, heading, cfg.fps,
+                                                              np.random.default_rng(rng.integers(2**62)), query)
+                if turn is not None:  # a standing pet turns in place first; the clip walks on from there
+                    played(*turn)
                 past = np.concatenate(roots)[:-1][-max(cfg.history_frames, 1):]
                 if goal is not None and yaw is None:
                     yaw = goal_yaw(pose, goal, template.skeleton.body_scale)
@@ -450,6 +467,9 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     return motions
 
 
+#: Goal labels of the clips that walk to their goal: a standing pet turns in place first where it
+#: lies behind (:attr:`GenerateConfig.turns`).
+SET_OFF_BEHAVIOURS = ("walk", "trot", "gallop", "stalk")
 #: How far (metres x body scale) a chained clip's root may end below where it started before the clip
 #: counts as walking off its surface: twice the affordances' walkable step.
 FALL_DROP = 0.12
@@ -687,7 +707,8 @@ def generate(
     motions = sample_motions(model, scene_mesh, template, start_pose, num_frames, config.samples, config.seed,
                              progress, timings, query if config.contact_cleanup else None, goals=plan.planner,
                              stride=config.clip_stride, ease_seams=config.seam_easing, jumps=config.jumps,
-                             rest_model=rest_model, lies=config.lies, sits=config.sits, seams=seams)
+                             rest_model=rest_model, lies=config.lies, sits=config.sits, turns=config.turns,
+                             seams=seams)
     motions = [resample(m, fps_scene) for m in motions]
 
     t0 = time.perf_counter()

@@ -162,3 +162,32 @@ def test_a_jump_down_from_a_top_takes_off_from_the_top(sofa_room):
     assert over[:10].all() and root[over, 1, 3].min() >= lowest - 1e-6
     _, soles = _soles(sk, root[-1:], so3[-1:])
     np.testing.assert_allclose(soles[0], 0.0, atol=SOLE_TOL)  # it lands on the floor
+
+
+def test_a_take_off_turn_that_would_step_into_furniture_goes_the_other_way_round(shared_data, tmp_path):
+    """On the real bedroom's bench beside the bed (a spot and heading the goal evaluation's jumps
+    took off from, session 18), the shorter turn to face the bed puts paws inside it."""
+    from pets_usd.core.geometry.rotations import yaw_of
+    from pets_usd.generate.synth_clips import (builder_at, eased_and_solved, frames_with_paw_inside, scene_surface,
+                                               surface_under)
+    from pets_usd.ingest.meshes import import_mesh
+
+    path = import_mesh(shared_data / "rooms" / "van-gogh-room.mesh.ply", tmp_path / "bedroom.usda", up="z")
+    cat = default_cat()
+    sk = cat.skeleton
+    query = SceneQuery(read_scene_geometry(Usd.Stage.Open(str(path))), sk.body_length, float(cat.points[:, 1].max()))
+    top = np.array([0.8, 0.78, -0.55])  # on the bed
+    x, z, yaw = 0.55, 0.10, 0.524
+    pose = np.eye(4)
+    pose[:3, :3] = [[np.cos(yaw), 0, np.sin(yaw)], [0, 1, 0], [-np.sin(yaw), 0, np.cos(yaw)]]
+    pose[:3, 3] = (x, query.support_height(np.array([[x, z]]), np.array([0.7]))[0], z)
+    pose, a0 = standing_start(sk, pose)
+    assert frames_with_paw_inside(query, sk, pose[None], a0[None]) == 0
+    root, so3 = jump_clip(sk, pose, a0, top, "jump_up", 30.0, np.random.default_rng(0), query)
+    feet = ground_points(sk, pose, a0)
+    rig, builder = builder_at(sk, pose, feet, surface_under(query, sk, pose, feet), 30.0, np.random.default_rng(0))
+    builder.jump(root[-1, [0, 2], 3], scene_surface("bed", 0.78), "jump_up")  # the shorter way, to the same landing
+    short = frames_with_paw_inside(query, sk, *eased_and_solved(sk, rig, builder.keys(), pose, a0, feet))
+    assert frames_with_paw_inside(query, sk, root, so3) < short
+    turned = np.unwrap([float(yaw_of(r[:3, :3])) for r in root])
+    assert np.ptp(turned) > np.pi  # it went the long way round
