@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from pets_usd.core.geometry.rotations import turn_ways, yaw_of
 from pets_usd.core.motion import JUMP_BEHAVIOURS
 from pets_usd.generate.synth_clips import (EASE_FRAMES, builder_at, check_pose, eased_and_solved, frames_with_paw_inside,
-                                           ground_points, other_way_round, scene_surface, surface_under)
+                                           ground_points, scene_surface, surface_under)
 
 __all__ = ["EASE_FRAMES", "LANDING_SHIFT", "LANDING_TOLERANCE", "jump_clip", "landing_spot"]
 
@@ -120,10 +121,13 @@ def jump_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, landing: np.
     phase = rng.integers(2**62)
     rig, builder = builder_at(skeleton, pose, feet, h0, fps, np.random.default_rng(phase))
     land_xz = landing[[0, 2]] if query is None else landing_spot(query, rig, pose[[0, 2], 3], landing[[0, 2]], h1)
+    face = land_xz - pose[[0, 2], 3]
+    longer = turn_ways(np.arctan2(face[0], face[1]) - float(yaw_of(pose[:3, :3])))[1]
     best = None
     # with a query, a turn before the take-off that puts a paw inside furniture goes the other way round
-    for way in (0,) if query is None else (0, other_way_round(pose, land_xz)):
-        rig, builder = builder_at(skeleton, pose, feet, h0, fps, np.random.default_rng(phase))
+    for way in (0,) if query is None else (0, int(np.sign(longer))):
+        if way:  # the first builder plays the shorter way
+            rig, builder = builder_at(skeleton, pose, feet, h0, fps, np.random.default_rng(phase), rig)
         builder.jump(land_xz, scene_surface("landing", h1), label, turn_dir=way)
         root, so3 = eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)
         inside = 0 if query is None else frames_with_paw_inside(query, skeleton, root, so3)

@@ -338,7 +338,6 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     model = _float64_copy(model)
     rest_model = None if rest_model is None else _float64_copy(rest_model)
     cfg = model.cfg
-    steps = cfg.num_steps
     keep = chain_stride(cfg, stride)
     check_choice("jumps", jumps, JumpSource)
     check_choice("lies", lies, LieSource)
@@ -564,9 +563,8 @@ def _rest_here(skeleton, behaviour: str, pose: np.ndarray, articulation: np.ndar
     where the pet should not settle yet: farther than the planner's arrival distance from ``goal`` [3]
     (the clip walks on towards it), or with a paw of the settled body inside furniture ``frames`` on
     (an edge it stands at). ``rig``: :func:`~pets_usd.generate.resting.rest_frames`'."""
-    from pets_usd.generate.evaluate_scene import paws_inside
     from pets_usd.generate.resting import RestEpisode, rest_frames
-    from pets_usd.model.locomotion import paw_positions
+    from pets_usd.generate.synth_clips import frames_with_paw_inside
 
     if not _at_spot(pose[None, :3, 3], goal, skeleton.body_scale)[0]:
         return None, None
@@ -574,7 +572,7 @@ def _rest_here(skeleton, behaviour: str, pose: np.ndarray, articulation: np.ndar
     if query is None:
         return episode, None
     root, so3 = rest_frames(skeleton, episode, frames, fps, query, rig=rig)
-    if paws_inside(query, paw_positions(root[-1:], so3[-1:], skeleton)).any():
+    if frames_with_paw_inside(query, skeleton, root[-1:], so3[-1:]):
         return None, None
     return episode, (root, so3)
 

@@ -57,14 +57,6 @@ def frames_with_paw_inside(query, skeleton, root: np.ndarray, so3: np.ndarray) -
     return int(paws_inside(query, paw_positions(root, so3, skeleton)).any(1).sum())
 
 
-def other_way_round(pose: np.ndarray, point: np.ndarray) -> int:
-    """The turn direction (+1 anticlockwise seen from above, i.e. +yaw; -1 clockwise) that faces the
-    pet at root ``pose`` [4, 4] towards ``point`` (canonical x, z) the longer way round."""
-    face = np.asarray(point, dtype=np.float64) - pose[[0, 2], 3]
-    short = (np.arctan2(face[0], face[1]) - float(yaw_of(pose[:3, :3])) + np.pi) % (2 * np.pi) - np.pi
-    return -1 if short >= 0 else 1
-
-
 def check_pose(name: str, skeleton, pose: np.ndarray, articulation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``pose`` [4, 4] and ``articulation`` [J, 3] as float64, or ValueError naming ``name``."""
     pose = np.asarray(pose, dtype=np.float64)

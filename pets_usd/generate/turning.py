@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pets_usd.core.geometry.rotations import yaw_of
+from pets_usd.core.geometry.rotations import turn_ways, wrap_angle, yaw_of
 from pets_usd.generate.synth_clips import (builder_at, check_pose, eased_and_solved, frames_with_paw_inside, ground_points,
                                            surface_under)
 from pets_usd.synth.behaviours import WALK_TWIST
@@ -60,8 +60,7 @@ def turn_to_set_off(roots: np.ndarray, goal: np.ndarray, fps: float, body_scale:
             return None
     heading = float(yaw_of(pose[:3, :3]))
     bearing = goal_yaw(pose, goal, body_scale)
-    off = (bearing - heading + np.pi) % (2 * np.pi) - np.pi
-    return bearing if abs(off) > TURN_IN_PLACE else None
+    return bearing if abs(wrap_angle(bearing - heading)) > TURN_IN_PLACE else None
 
 
 def turn_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, yaw: float, fps: float,
@@ -87,10 +86,10 @@ def turn_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, yaw: float, 
     feet = ground_points(skeleton, pose, articulation)
     height = surface_under(query, skeleton, pose, feet)
     heading = float(yaw_of(pose[:3, :3]))
-    short = (float(yaw) - heading + np.pi) % (2 * np.pi) - np.pi
-    phase = rng.integers(2**62)
-    for delta in (short, short - np.sign(short) * 2 * np.pi) if query is not None else (short,):
-        rig, builder = builder_at(skeleton, pose, feet, height, fps, np.random.default_rng(phase))
+    ways = turn_ways(float(yaw) - heading)
+    phase, rig = rng.integers(2**62), None
+    for delta in ways if query is not None else ways[:1]:
+        rig, builder = builder_at(skeleton, pose, feet, height, fps, np.random.default_rng(phase), rig)
         builder.turn(heading + delta, wrap=False)
         root, so3 = eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)
         if query is None or not frames_with_paw_inside(query, skeleton, root, so3):

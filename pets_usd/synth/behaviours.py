@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pets_usd.core.geometry.rotations import axis_angle_to_matrix, yaw_matrix
+from pets_usd.core.geometry.rotations import axis_angle_to_matrix, wrap_angle, yaw_matrix
 from pets_usd.synth.gait import TURN, WALK, Gait, ground_to_world, smootherstep, step_feet  # WALK: doctest
 from pets_usd.core.kinematics.legs import LIE_LOWERING, STAND_CROUCH, leg_chains, solve_legs
 from pets_usd.core.physics import GRAVITY as G
@@ -261,7 +261,7 @@ class ClipBuilder:
     def turn(self, target_yaw: float, rate: float = 3.0, wrap: bool = True) -> None:
         """Turn in place to ``target_yaw`` stepping around (label ``turn``), the shorter way unless not ``wrap``."""
         st = self.state
-        delta = (target_yaw - st.yaw + np.pi) % (2 * np.pi) - np.pi if wrap else target_yaw - st.yaw
+        delta = wrap_angle(target_yaw - st.yaw) if wrap else target_yaw - st.yaw
         seconds = max(0.6, abs(delta) / rate * 1.5)
         n = self._frames(seconds)
         s = _smooth(np.linspace(0, 1, n))
@@ -306,7 +306,7 @@ class ClipBuilder:
         d = np.stack([np.interp(ahead, arc, path[:, 0]) - np.interp(behind, arc, path[:, 0]),
                       np.interp(ahead, arc, path[:, 1]) - np.interp(behind, arc, path[:, 1])], -1)
         yaw = np.unwrap(np.arctan2(d[:, 0], d[:, 1]))
-        delta = (yaw[0] - self.state.yaw + np.pi) % (2 * np.pi) - np.pi
+        delta = wrap_angle(yaw[0] - self.state.yaw)
         if abs(delta) > WALK_TWIST:  # a sharp change of direction: turn in place first
             if turn_dir and np.sign(delta) != turn_dir:
                 delta += turn_dir * 2 * np.pi
@@ -386,7 +386,7 @@ class ClipBuilder:
         ``turn_dir`` gives).
         """
         face = np.asarray(land_xz, dtype=np.float64) - self.state.xz
-        delta = (np.arctan2(face[0], face[1]) - self.state.yaw + np.pi) % (2 * np.pi) - np.pi
+        delta = wrap_angle(np.arctan2(face[0], face[1]) - self.state.yaw)
         if abs(delta) > JUMP_TWIST:
             if turn_dir and np.sign(delta) != turn_dir:
                 delta += turn_dir * 2 * np.pi

@@ -14,6 +14,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from pets_usd.core.geometry.rotations import turn_ways, wrap_angle
 from pets_usd.synth.behaviours import JUMP_TWIST, WALK_TWIST
 from pets_usd.synth.gait import GALLOP, STALK, TROT, WALK
 from pets_usd.synth.surfaces import STAND_PAW_RECT, TURN_BODY_RECT, SurfaceMap, surface_map
@@ -170,7 +171,7 @@ class RoomPlanner:
         cells = np.argwhere(free)
         if ahead_of is not None and len(cells):
             d = surf.to_world(np.stack([xs[cells[:, 0]], zs[cells[:, 1]]], -1)) - start
-            off = (np.arctan2(d[:, 0], d[:, 1]) - ahead_of + np.pi) % (2 * np.pi) - np.pi
+            off = wrap_angle(np.arctan2(d[:, 0], d[:, 1]) - ahead_of)
             cells = cells[np.abs(off) < 0.7]
         if len(cells) == 0:
             return None
@@ -191,11 +192,11 @@ class RoomPlanner:
         allowed when every heading swept fits on surface ``name``. Shorter way first; None if
         neither way fits.
         """
-        delta = (target - yaw + np.pi) % (2 * np.pi) - np.pi
-        if abs(delta) <= threshold:
+        ways = turn_ways(target - yaw)
+        if abs(ways[0]) <= threshold:
             return 0
         m = self.maps[name]
-        for d in (delta, delta - np.sign(delta) * 2 * np.pi):
+        for d in ways:
             yaws = yaw + np.linspace(0, d, max(3, int(abs(d) / 0.15)))
             if m.pose_ok(np.repeat(np.asarray(xz)[None], len(yaws), 0), yaws, paw_rect=STAND_PAW_RECT,
                          body_rect=TURN_BODY_RECT).all():

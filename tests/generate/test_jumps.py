@@ -17,7 +17,7 @@ from pets_usd.generate.sampling import GenerateConfig, sample_motions, standing_
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.generate.synth_clips import ground_points
 from pets_usd.usd.scene import read_scene_geometry
-from tests.generate.helpers import small_model
+from tests.generate.helpers import GENERATE_COMMAND, check_config_choice, small_model
 from tests.generate.test_goals import SOFA, furnished_stage
 
 TOP = SOFA[0][1] + SOFA[1][1] / 2  # 0.45 m
@@ -114,15 +114,9 @@ def test_the_sampler_plays_the_planners_jump_only_when_asked(sofa_room):
 def test_the_config_refuses_an_unknown_jump_source_and_the_cli_default_is_the_configs():
     from pets_usd.cli.main import build_parser
 
-    with pytest.raises(ConfigError, match="jumps 'hop'"):
-        GenerateConfig(jumps="hop")
-    command = ["generate", "--scene", "s.usda", "--pet", "c.usda", "--auto-start", "-o", "o.usda"]
-    args = build_parser().parse_args(command)
-    assert args.jumps == GenerateConfig().jumps and args.no_rest_expert is not GenerateConfig().rest_expert
-    args = build_parser().parse_args(command + ["--jumps", "model", "--no-rest-expert"])
-    assert (args.jumps, args.no_rest_expert) == ("model", True)
-    with pytest.raises(SystemExit):
-        build_parser().parse_args(command + ["--jumps", "hop"])
+    check_config_choice("jumps", "model", "hop")
+    assert build_parser().parse_args(GENERATE_COMMAND).no_rest_expert is not GenerateConfig().rest_expert
+    assert build_parser().parse_args(GENERATE_COMMAND + ["--no-rest-expert"]).no_rest_expert is True
 
 
 def test_a_jump_to_near_the_far_edge_lands_back_from_it(sofa_room):

@@ -18,13 +18,13 @@ from pets_usd.core.species.template import default_cat
 from pets_usd.generate.evaluate_scene import paws_inside
 from pets_usd.generate.goal_metrics import behaviour_at_end
 from pets_usd.generate.resting import RestEpisode, rest_frames, rest_rig
-from pets_usd.generate.sampling import GenerateConfig, sample_motions, standing_start
+from pets_usd.generate.sampling import sample_motions, standing_start
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.generate.synth_clips import EASE_FRAMES
 from pets_usd.model.locomotion import paw_positions
 from pets_usd.synth.behaviours import LIE_DOWN_S, LIE_UP_S, SIT_DOWN_S, SIT_UP_S, CatRig
 from pets_usd.usd.scene import read_scene_geometry
-from tests.generate.helpers import small_model
+from tests.generate.helpers import check_config_choice, small_model
 from tests.generate.test_goals import SOFA, furnished_stage
 
 TOP = SOFA[0][1] + SOFA[1][1] / 2  # 0.45 m
@@ -150,15 +150,7 @@ def test_a_pet_not_yet_at_its_spot_walks_on_instead_of_lying(sofa_room):
 
 
 def test_the_config_refuses_an_unknown_lie_source_and_the_cli_default_is_the_configs():
-    from pets_usd.cli.main import build_parser
-
-    with pytest.raises(ConfigError, match="lies 'nap'"):
-        GenerateConfig(lies="nap")
-    command = ["generate", "--scene", "s.usda", "--pet", "c.usda", "--auto-start", "-o", "o.usda"]
-    assert build_parser().parse_args(command).lies == GenerateConfig().lies
-    assert build_parser().parse_args(command + ["--lies", "model"]).lies == "model"
-    with pytest.raises(SystemExit):
-        build_parser().parse_args(command + ["--lies", "nap"])
+    check_config_choice("lies", "model", "nap")
 
 
 def test_a_pet_with_a_paw_in_furniture_does_not_lie_down_there(sofa_room):
@@ -220,13 +212,7 @@ def test_the_sampler_sits_where_it_is_asked_unless_the_model_plays_the_sits(sofa
                          goals=_planner_lying_at(spot, 3, "sit"), sits="model")[0]
     assert behaviour_at_end(synth, sk, query, window=0.3) == "sit"
     assert behaviour_at_end(own, sk, query, window=0.3) != "sit"
-    with pytest.raises(ConfigError, match="sits 'perch'"):
-        GenerateConfig(sits="perch")
-    from pets_usd.cli.main import build_parser
-
-    command = ["generate", "--scene", "s.usda", "--pet", "c.usda", "--auto-start", "-o", "o.usda"]
-    assert build_parser().parse_args(command).sits == GenerateConfig().sits
-    assert build_parser().parse_args(command + ["--sits", "model"]).sits == "model"
+    check_config_choice("sits", "model", "perch")
 
 
 def test_a_clip_that_reaches_its_rest_spot_is_cut_where_it_arrives():

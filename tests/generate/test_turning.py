@@ -14,12 +14,12 @@ from pets_usd.core.geometry.rotations import yaw_of
 from pets_usd.core.kinematics.skinning import joint_world_positions
 from pets_usd.core.motion import BEHAVIOURS
 from pets_usd.core.species.template import default_cat
-from pets_usd.generate.sampling import GenerateConfig, sample_motions, standing_start
+from pets_usd.generate.sampling import sample_motions, standing_start
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.generate.synth_clips import EASE_FRAMES, builder_at, eased_and_solved, frames_with_paw_inside, ground_points
 from pets_usd.generate.turning import STILL_SPEED, TURN_IN_PLACE, turn_clip, turn_to_set_off
 from pets_usd.usd.scene import read_scene_geometry
-from tests.generate.helpers import small_model
+from tests.generate.helpers import check_config_choice, small_model
 from tests.generate.test_goals import furnished_stage
 
 FPS = 30.0
@@ -132,12 +132,4 @@ def test_the_sampler_turns_a_standing_pet_in_place_only_when_asked(sofa_room):
 
 
 def test_the_config_refuses_an_unknown_turn_source_and_the_cli_default_is_the_configs():
-    from pets_usd.cli.main import build_parser
-
-    with pytest.raises(ConfigError, match="turns 'spin'"):
-        GenerateConfig(turns="spin")
-    command = ["generate", "--scene", "s.usda", "--pet", "c.usda", "--auto-start", "-o", "o.usda"]
-    assert build_parser().parse_args(command).turns == GenerateConfig().turns
-    assert build_parser().parse_args(command + ["--turns", "model"]).turns == "model"
-    with pytest.raises(SystemExit):
-        build_parser().parse_args(command + ["--turns", "spin"])
+    check_config_choice("turns", "model", "spin")

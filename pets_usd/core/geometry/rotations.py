@@ -6,6 +6,7 @@ representation is the first two columns of the matrix (Zhou et al. 2019).
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 from pets_usd.core.geometry import as_torch, to_numpy_if
@@ -146,6 +147,28 @@ def yaw_of(m):
     m, was_np = as_torch(m)
     fwd = m[..., :, 2]
     return to_numpy_if(torch.atan2(fwd[..., 0], fwd[..., 2]), was_np)
+
+
+def wrap_angle(angle):
+    """Angles [...] (radians) wrapped into [-pi, pi): the shorter way round.
+
+    Example:
+        >>> round(wrap_angle(3 * np.pi / 2), 4), round(wrap_angle(-0.5), 4)
+        (-1.5708, -0.5)
+    """
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def turn_ways(delta: float) -> tuple[float, float]:
+    """The two turns (radians, + turning +Z towards +X) that change a heading by ``delta``: the shorter
+    way round (:func:`wrap_angle`), then the longer.
+
+    Example:
+        >>> [round(float(d), 4) for d in turn_ways(3 * np.pi / 2)]
+        [-1.5708, 4.7124]
+    """
+    short = wrap_angle(delta)
+    return short, short - np.sign(short) * 2 * np.pi
 
 
 def yaw_matrix(yaw):
