@@ -40,6 +40,8 @@ LieSource = Literal["loaf", "model"]
 SitSource = Literal["synth", "model"]
 #: Who turns a standing pet towards a goal behind it: the synth's turn in place, or the motion model.
 TurnSource = Literal["synth", "model"]
+#: Who walks a standing pet the last short way to its spot: the synth's short walk, or the motion model.
+ApproachSource = Literal["synth", "model"]
 
 
 def choices(literal) -> tuple[str, ...]:

@@ -304,7 +304,7 @@ def _generate_stage(stage: Path, pet: Path, model, samples: int, seconds: float,
     cfg = GenerateConfig(samples=samples, seconds=seconds, seed=seed, contact_cleanup=cleanup, wandering=wandering,
                          seam_easing=seam_easing, jumps="ballistic" if cleanup else "model",
                          lies="loaf" if cleanup else "model", sits="synth" if cleanup else "model",
-                         turns="synth" if cleanup else "model")
+                         turns="synth" if cleanup else "model", approaches="synth" if cleanup else "model")
     res = generate(stage, pet, work / f"shot_{'clean' if cleanup else 'raw'}.usda", cfg, auto_start=True, force=True,
                    model=model)
     motions = list(res.motions.values())

@@ -179,7 +179,7 @@ def directed_planner(affordances, node: int, behavior: str, clip_seconds: float,
 
 def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_easing: bool = True,
                    jumps: str = "ballistic", rest_model=None, lies: str = "loaf",
-                   sits: str = "synth", turns: str = "synth") -> tuple[dict, list[GoalOutcome]]:
+                   sits: str = "synth", turns: str = "synth", approaches: str = "synth") -> tuple[dict, list[GoalOutcome]]:
     """Sample ``goals`` spots from ``scene``'s affordances, generate toward each from a seeded start, score.
 
     Args:
@@ -194,6 +194,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
         lies: :attr:`~pets_usd.generate.sampling.GenerateConfig.lies`.
         sits: :attr:`~pets_usd.generate.sampling.GenerateConfig.sits`.
         turns: :attr:`~pets_usd.generate.sampling.GenerateConfig.turns`.
+        approaches: :attr:`~pets_usd.generate.sampling.GenerateConfig.approaches`.
 
     Returns:
         (:func:`summarize` of the outcomes, the outcomes). The summary's ``"contact"`` holds the
@@ -247,7 +248,7 @@ def evaluate_goals(scene, template, model, goals: int = 50, seed: int = 0, seam_
         joins: list = []
         motion = sample_motions(model, mesh, template, start, frames, 1, seed + k, query=query, goals=planner,
                                 ease_seams=seam_easing, jumps=jumps, rest_model=rest_model, lies=lies, sits=sits,
-                                turns=turns, seams=joins)[0]
+                                turns=turns, approaches=approaches, seams=joins)[0]
         outcomes.append(score_goal(motion, aff.nodes[node], behavior, length, sk, query))
         records.append(measure_motion(f"goal_{k}", motion.root, motion.so3, motion.fps, template, query, mesh, measure_rng,
                                       None, model.cfg.num_steps, seams=joins[0]))

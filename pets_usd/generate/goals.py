@@ -292,10 +292,13 @@ class _State:
     last: np.ndarray | None = None
     label: str | None = None
     rest: str | None = None  # the arrival behaviour of the last beat held (kept once the direction is played out)
+    stop: bool = True  # the last goal given is a spot the pet stops at (not a waypoint it walks on past)
+    heading: float | None = None  # the heading to arrive with at the last goal given (None: the way it goes)
 
 
 class GoalPlanner:
-    """Per-clip goals for the sampler: ``planner(sample_index, clip_index, root_pose [4, 4]) -> [3] | None``.
+    """Per-clip goals for the sampler: ``planner(sample_index, clip_index, root_pose [4, 4])`` gives each
+    clip's goal as :func:`~pets_usd.generate.sampling.sample_motions` takes it (:meth:`__call__`).
 
     Args:
         affordances: the scene's surfaces and graph.
@@ -333,13 +336,18 @@ class GoalPlanner:
         self.log: dict[int, list[tuple[int, np.ndarray | None, str | None]]] = {}
 
     # -- the sampler's callables ------------------------------------------------------
-    def __call__(self, sample_index: int, clip_index: int, root_pose: np.ndarray) -> tuple[np.ndarray, int] | None:
-        """The clip's goal: (canonical position [3], behaviour id of :data:`BEHAVIOURS`), or None (no goal)."""
+    def __call__(self, sample_index: int, clip_index: int,
+                 root_pose: np.ndarray) -> tuple[np.ndarray, int, float | None, bool] | None:
+        """The clip's goal: (canonical position [3], behaviour id of :data:`BEHAVIOURS`, the heading to arrive
+        with (radians: a jump's take-off faces its landing; None: the way the pet goes), whether the
+        pet stops there), or None (no goal). A goal the pet walks on past is a waypoint along the
+        route, one clip ahead; the others are spots it stops at (a beat's, a jump's take-off or landing)."""
         goal, label = self._next(sample_index, clip_index, np.asarray(root_pose, dtype=np.float64))
         self.log.setdefault(sample_index, []).append((clip_index, None if goal is None else goal.copy(), label))
         if goal is None:
             return None
-        return goal, BEHAVIOURS.index(label) if label in BEHAVIOURS else 0
+        st = self._states[sample_index]
+        return goal, BEHAVIOURS.index(label) if label in BEHAVIOURS else 0, st.heading, st.stop
 
     def behavior(self, sample_index: int, clip_index: int, root_pose: np.ndarray) -> str | None:
         """The behaviour label wanted at the end of the clip the last ``__call__`` planned for this sample."""
@@ -364,6 +372,7 @@ class GoalPlanner:
 
     def _next(self, s: int, clip: int, pose: np.ndarray) -> tuple[np.ndarray | None, str | None]:
         st = self._state(s, clip)
+        st.stop, st.heading = True, None
         pos = pose[:3, 3]
         for _ in range(len(st.goals) + 2):
             if st.beat >= len(st.goals):
@@ -395,7 +404,7 @@ class GoalPlanner:
                 dist = float(np.linalg.norm(pos - g.position))
                 if dist > self.arrive and st.spent < st.budget:
                     st.spent += 1
-                    point, label = self._waypoint(pos, g)
+                    point, label, st.stop, st.heading = self._waypoint(pos, g)
                     st.label = label
                     st.last = g.position.copy()
                     return point, label
@@ -425,13 +434,15 @@ class GoalPlanner:
         # except down off a raised surface
         return self.affordances.route(self.affordances.nearest_node(pos), g.node, walk_only=not g.jumps)
 
-    def _waypoint(self, pos: np.ndarray, g: ResolvedGoal) -> tuple[np.ndarray, str]:
-        """The point one clip along the route to ``g`` (a jump's landing ends it), and the clip's label."""
+    def _waypoint(self, pos: np.ndarray, g: ResolvedGoal) -> tuple[np.ndarray, str, bool, float | None]:
+        """The point one clip along the route to ``g`` (a jump's landing ends it), the clip's label,
+        whether the pet stops there (``g``'s spot, a jump's take-off or landing; not a point on the
+        way), and the heading to arrive with (a take-off's: towards its landing; else None)."""
         aff = self.affordances
         route = self._route(pos, g)
         gait = g.beat.behavior if g.beat.behavior in ("walk", "trot") else "walk"
         if not route or len(route) < 2:
-            return g.position.copy(), gait
+            return g.position.copy(), gait, True, None
         pts = aff.nodes[route]
         pts[-1] = g.position  # the spot it stops at (:meth:`_footing`)
         kinds = aff.route_edge_kinds(route)
@@ -440,13 +451,16 @@ class GoalPlanner:
         travelled = 0.0
         for k, (d, kind) in enumerate(zip(step, kinds)):
             if kind == JUMP:
+                land = self._landing(pts, kinds, k)
                 if travelled < 0.3 * budget:  # close to the take-off: this clip jumps
-                    return pts[self._landing(pts, kinds, k)].copy(), "jump_up" if pts[k + 1, 1] > pts[k, 1] else "jump_down"
-                return pts[k].copy(), gait  # walk to the take-off first
+                    return pts[land].copy(), "jump_up" if pts[k + 1, 1] > pts[k, 1] else "jump_down", True, None
+                face = pts[land] - pts[k]
+                return pts[k].copy(), gait, True, float(np.arctan2(face[0], face[2]))  # walk to the take-off first
             if travelled + d >= budget:  # the point on this edge one clip of walking along the route
-                return self._in_sight(pos, pts, kinds, budget), gait
+                break
             travelled += d
-        return self._in_sight(pos, pts, kinds, budget), gait
+        point = self._in_sight(pos, pts, kinds, budget)
+        return point, gait, bool(np.allclose(point, pts[-1])), None
 
     def _footing(self, g: ResolvedGoal, route: list[int] | None) -> ResolvedGoal:
         """``g`` with its spot moved, by at most :data:`FOOTING_SHIFT`, to the nearest spot where the pet

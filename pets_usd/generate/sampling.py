@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pets_usd.core.config import JumpSource, LieSource, SitSource, TurnSource, check_choice
+from pets_usd.core.config import ApproachSource, JumpSource, LieSource, SitSource, TurnSource, check_choice
 from pets_usd.core.errors import ConfigError, InputError, PetsError
 from pets_usd.core.io import check_writable, rollback_on_error
 from pets_usd.core.motion import BEHAVIOURS, JUMP_BEHAVIOURS, REST_BEHAVIOURS, Motion, resample
@@ -73,6 +73,11 @@ class GenerateConfig:
         turns: who turns a standing pet whose next goal lies behind it: ``"synth"`` (the synth's turn
             in place, then the model walks on: :mod:`pets_usd.generate.turning`; the model turns slowly
             and then stands) or ``"model"`` (the model's own clips).
+        approaches: who walks a standing pet the last short way (up to the corpus's shortest walk,
+            :func:`~pets_usd.generate.approaching.approach_reach`) to a spot on its surface:
+            ``"synth"`` (the synth's short walk: :mod:`pets_usd.generate.approaching`; the model,
+            trained on walks of 1 m and more, does not make a shorter one) or ``"model"`` (the
+            model's own clips).
     """
 
     samples: int = 3
@@ -92,12 +97,14 @@ class GenerateConfig:
     lies: LieSource = "loaf"
     sits: SitSource = "synth"
     turns: TurnSource = "synth"
+    approaches: ApproachSource = "synth"
 
     def __post_init__(self):
         check_choice("jumps", self.jumps, JumpSource)
         check_choice("lies", self.lies, LieSource)
         check_choice("sits", self.sits, SitSource)
         check_choice("turns", self.turns, TurnSource)
+        check_choice("approaches", self.approaches, ApproachSource)
 
 
 @dataclass
@@ -267,7 +274,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                    progress: bool = False, timings: dict | None = None, query=None, goals=None,
                    stride: int | None = None, ease_seams: bool = True, candidates: int | None = None,
                    jumps: str = "ballistic", rest_model=None, lies: str = "loaf", sits: str = "synth",
-                   turns: str = "synth", seams: list | None = None) -> list[Motion]:
+                   turns: str = "synth", approaches: str = "synth", seams: list | None = None) -> list[Motion]:
     """Chain model clips from ``start`` until each of ``samples`` motions has ``num_frames`` frames.
 
     Each clip after the first is conditioned on the motion so far (the model's root history and
@@ -284,10 +291,13 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
         timings: accumulates seconds spent in ``"sampling"`` (scene conditions) and ``"model"``.
         query: a :class:`pets_usd.generate.scene_query.SceneQuery`; turns on the ground-contact
             clean-up of each clip before the next one starts from its last frame.
-        goals: ``goals(sample, clip, pose) -> None | goal | (goal, behaviour id[, yaw])``: the
-            canonical world position [3] the clip starting at root ``pose`` [4, 4] should reach (and
-            the behaviour id of :data:`pets_usd.core.motion.BEHAVIOURS` wanted there, and the heading
-            there, radians; default :func:`goal_yaw`); None = no goal.
+        goals: ``goals(sample, clip, pose) -> None | goal | (goal, behaviour id[, heading[, stop]])``:
+            the canonical world position [3] the clip starting at root ``pose`` [4, 4] should reach
+            (and the behaviour id of :data:`pets_usd.core.motion.BEHAVIOURS` wanted there; the heading
+            to arrive with, radians, which an approach walks its last stretch along, None: the way it
+            goes; whether the pet stops there, default True, False: a waypoint it walks on past, which
+            ``approaches`` does not stop it at); None = no goal. A model clip is asked for the goal's
+            bearing (:func:`goal_yaw`).
         stride: model frames each clip adds before the next one starts from its last kept frame
             (:func:`chain_stride`; None: the default share of the model's T).
         ease_seams: each clip's first root steps ease from the steps the clip before it had
@@ -313,6 +323,10 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             :data:`~pets_usd.generate.turning.TURN_IN_PLACE` off its heading: ``"synth"``, the synth's
             turn in place (:func:`~pets_usd.generate.turning.turn_clip`) before the clip, or
             ``"model"``, the clip itself (:attr:`GenerateConfig.turns`).
+        approaches: who walks a standing pet whose goal (one it stops at, other than a jump's) lies within
+            :func:`~pets_usd.generate.approaching.approach_reach` on its surface: ``"synth"``, the
+            synth's short walk there (:func:`~pets_usd.generate.approaching.approach_clip`) instead
+            of a model clip, or ``"model"``, a model clip (:attr:`GenerateConfig.approaches`).
         seams: a list that gets, per motion, the frames [S] where its segments join (the first
             frame of each model clip or played jump or rest after the first is the last frame of the one
             before; jumps and rests vary in length, so these are not multiples of ``stride``).
@@ -330,6 +344,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     import torch
 
     from pets_usd.data.conditions import ConditionConfig, build_conditions, from_body_units
+    from pets_usd.generate.approaching import approach_clip, approach_to
     from pets_usd.generate.jumps import jump_clip
     from pets_usd.generate.resting import rest_frames, rest_rig
     from pets_usd.generate.turning import turn_clip, turn_to_set_off
@@ -343,6 +358,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
     check_choice("lies", lies, LieSource)
     check_choice("sits", sits, SitSource)
     check_choice("turns", turns, TurnSource)
+    check_choice("approaches", approaches, ApproachSource)
     played_rests = {"lie"} if lies == "loaf" else set()
     played_rests |= {"sit"} if sits == "synth" else set()
     cond_cfg = ConditionConfig(n_bg=cfg.num_bg_points, n_limb=cfg.num_limb_points, body_units=cfg.body_units,
@@ -395,7 +411,7 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             c += 1
             t0 = time.perf_counter()
             goal = goals(s, c, pose) if goals is not None else None
-            goal, label, yaw = (tuple(goal) + (None,))[:3] if isinstance(goal, tuple) else (goal, 0, None)
+            goal, label, heading, stop = (goal + (None, True)[len(goal) - 2:]) if isinstance(goal, tuple) else (goal, 0, None, True)
             wanted = BEHAVIOURS[label] if goal is not None else None
             if rest is not None and wanted != rest.behaviour:  # get up, then this clip goes on from there
                 played(*rest_frames(model_skeleton, rest, 0, cfg.fps, query, get_up=True, rig=rig))
@@ -404,9 +420,17 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
             if wanted in played_rests and rest is None:
                 # None: not at its spot yet, or a paw of the settled body would be in furniture
                 rest, rest_clip = _rest_here(model_skeleton, wanted, pose, a0, goal, rng, cfg.fps, query, keep, rig)
+            step = None
+            if approaches == "synth" and stop and rest is None and wanted not in JUMP_BEHAVIOURS and \
+                    approach_to(np.concatenate(roots), goal, cfg.fps, template.skeleton.body_scale):
+                step = approach_clip(model_skeleton, pose, a0, goal, cfg.fps, np.random.default_rng(rng.integers(2**62)),
+                                     query, heading=heading)
             if jumps == "ballistic" and wanted in JUMP_BEHAVIOURS:
                 played(*jump_clip(model_skeleton, pose, a0, np.asarray(goal, float), wanted, cfg.fps,
                                   np.random.default_rng(rng.integers(2**62)), query))
+                timings["sampling"] += time.perf_counter() - t0
+            elif step is not None:  # the last short way to its spot: the synth walks it
+                played(*step)
                 timings["sampling"] += time.perf_counter() - t0
             elif rest is not None:
                 played(*(rest_clip or rest_frames(model_skeleton, rest, keep, cfg.fps, query, rig=rig)))
@@ -420,8 +444,9 @@ def sample_motions(model, scene, template, start: np.ndarray, num_frames: int, s
                 if turn is not None:  # a standing pet turns in place first; the clip walks on from there
                     played(*turn)
                 past = np.concatenate(roots)[:-1][-max(cfg.history_frames, 1):]
-                if goal is not None and yaw is None:
-                    yaw = goal_yaw(pose, goal, template.skeleton.body_scale)
+                # the model is asked for the goal's bearing, as its training windows end (not for an arrival
+                # heading: towards a jump's take-off that did no better, bedroom seed 0)
+                yaw = None if goal is None else goal_yaw(pose, goal, template.skeleton.body_scale)
                 cond = build_conditions(scene, pose, template, cond_cfg, rng, past=past, goal=goal, goal_label=label,
                                         goal_yaw=yaw)
                 t1 = time.perf_counter()
@@ -706,7 +731,7 @@ def generate(
                              progress, timings, query if config.contact_cleanup else None, goals=plan.planner,
                              stride=config.clip_stride, ease_seams=config.seam_easing, jumps=config.jumps,
                              rest_model=rest_model, lies=config.lies, sits=config.sits, turns=config.turns,
-                             seams=seams)
+                             approaches=config.approaches, seams=seams)
     motions = [resample(m, fps_scene) for m in motions]
 
     t0 = time.perf_counter()

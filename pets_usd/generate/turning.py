@@ -20,7 +20,7 @@ from pets_usd.generate.synth_clips import (builder_at, check_pose, eased_and_sol
                                            surface_under)
 from pets_usd.synth.behaviours import WALK_TWIST
 
-__all__ = ["STILL_SPEED", "TURN_IN_PLACE", "turn_clip", "turn_to_set_off"]
+__all__ = ["STILL_SPEED", "TURN_IN_PLACE", "standing_still", "turn_clip", "turn_to_set_off"]
 
 #: Radians the bearing of a goal may lie off a standing pet's heading before it turns in place
 #: first: the corpus's walks turn into their path while setting off up to this, and in place beyond.
@@ -30,6 +30,24 @@ TURN_IN_PLACE = WALK_TWIST
 STILL_SPEED = 0.1
 #: Seconds of root history the speed is measured over (two steps of a 0.6 s walk cycle).
 STILL_WINDOW = 0.3
+
+
+def standing_still(roots: np.ndarray, fps: float, body_scale: float = 1.0) -> bool:
+    """Whether the pet whose motion so far is ``roots`` [F >= 1, 4, 4] stands still now: its root moved
+    slower than :data:`STILL_SPEED` (x ``body_scale``) over the last :data:`STILL_WINDOW`, horizontally
+    (a single frame: it has not moved).
+
+    Example:
+        >>> walk = np.repeat(np.eye(4)[None], 12, 0); walk[:, 2, 3] = np.arange(12) * 0.02  # 0.6 m/s
+        >>> standing_still(walk, 30.0), standing_still(walk[:1], 30.0)
+        (False, True)
+    """
+    roots = np.asarray(roots, dtype=np.float64).reshape(-1, 4, 4)
+    window = roots[-max(2, int(round(STILL_WINDOW * fps)) + 1):]
+    if len(window) < 2:
+        return True
+    step = window[-1, [0, 2], 3] - window[0, [0, 2], 3]
+    return bool(np.hypot(*step) / ((len(window) - 1) / fps) <= STILL_SPEED * body_scale)
 
 
 def turn_to_set_off(roots: np.ndarray, goal: np.ndarray, fps: float, body_scale: float = 1.0) -> float | None:
@@ -52,12 +70,9 @@ def turn_to_set_off(roots: np.ndarray, goal: np.ndarray, fps: float, body_scale:
     roots = np.asarray(roots, dtype=np.float64).reshape(-1, 4, 4)
     if roots.shape[0] == 0:
         raise ValueError("turn_to_set_off: expected root poses [F >= 1, 4, 4], got none")
+    if not standing_still(roots, fps, body_scale):
+        return None
     pose = roots[-1]
-    window = roots[-max(2, int(round(STILL_WINDOW * fps)) + 1):]
-    if len(window) > 1:
-        step = window[-1, [0, 2], 3] - window[0, [0, 2], 3]
-        if np.hypot(*step) / ((len(window) - 1) / fps) > STILL_SPEED * body_scale:
-            return None
     heading = float(yaw_of(pose[:3, :3]))
     bearing = goal_yaw(pose, goal, body_scale)
     return bearing if abs(wrap_angle(bearing - heading)) > TURN_IN_PLACE else None

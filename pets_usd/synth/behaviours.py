@@ -269,11 +269,18 @@ class ClipBuilder:
         xz = np.repeat(st.xz[None], n, 0)
         self._locomote(xz, yaw, TURN, "turn", bend=0.25 * np.sign(delta) * np.sin(np.pi * s))
 
-    def walk_path(self, path: np.ndarray, gait: Gait, speed: float, accel: float = 2.0, turn_dir: int = 0) -> None:
+    def walk_path(self, path: np.ndarray, gait: Gait, speed: float, accel: float = 2.0, turn_dir: int = 0,
+                  end_creep: bool = True) -> None:
         """Follow a polyline ``path`` [P, 2] on the current surface at up to ``speed`` m/s.
 
         A heading more than ``WALK_TWIST`` off the path's start is first fixed by turning in place,
         the shorter way round, or anticlockwise / clockwise when ``turn_dir`` is +1 / -1.
+
+        ``end_creep`` (the corpus's profile, which the shipped checkpoint learned): the bends' window
+        minimum also takes in the set-off and stopping ramps, which spreads their 0.02 m/s end speed
+        over 0.15 m: a walk creeps its first and its last 0.1 m for 2.1 s each, and one shorter than
+        0.3 m never gets faster than 0.02 m/s. False: the ramps alone, of constant acceleration
+        ``accel`` / 2 (a 0.7 m/s walk is at speed 0.25 m after setting off, 0.7 s).
         """
         path = np.asarray(path, dtype=np.float64)
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
@@ -290,7 +297,8 @@ class ClipBuilder:
         kappa = np.abs(np.gradient(heading, grid))
         kappa = np.convolve(kappa, np.ones(5) / 5, mode="same")
         ramps = np.minimum(np.sqrt(accel * grid), np.sqrt(accel * (length - grid))) + 0.02
-        v = np.minimum.reduce([np.full_like(grid, speed), ramps, np.sqrt(accel / np.maximum(kappa, 1e-6))])
+        limits = [np.full_like(grid, speed), np.sqrt(accel / np.maximum(kappa, 1e-6))]
+        v = np.minimum.reduce(limits + [ramps] if end_creep else limits)
         k = max(1, int(0.15 / ds))
         # the window's minimum first, so the smoothed speed never exceeds a limit (sharp bends)
         v = np.lib.stride_tricks.sliding_window_view(np.pad(v, k, mode="edge"), 2 * k + 1).min(-1)

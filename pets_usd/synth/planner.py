@@ -35,6 +35,9 @@ class PlannerConfig:
     probability ``hesitate``. A walk sets off roughly forwards (its goal within 0.7 rad of
     the heading) with probability ``set_off_ahead``; otherwise its goal is anywhere reachable
     and the cat first turns towards it, so goals to the side and behind appear in the data.
+    ``end_creep`` keeps :meth:`~pets_usd.synth.behaviours.ClipBuilder.walk_path`'s profile that
+    creeps the first and last 0.1 m of each walk for 2.1 s, which the shipped checkpoint's corpus
+    has (``pets-usd synth --no-end-creep``: set-offs and stops of constant acceleration).
     """
 
     w_walk: float = 5.0
@@ -60,6 +63,7 @@ class PlannerConfig:
     hesitation: tuple[float, float] = (0.4, 1.0)
     hold: tuple[float, float] = (0.6, 1.8)
     set_off_ahead: float = 0.4
+    end_creep: bool = True
 
     def __post_init__(self) -> None:
         from pets_usd.core.config import check_at_least
@@ -478,7 +482,7 @@ def _build(pick, b, planner: RoomPlanner, rng, config: PlannerConfig) -> bool:
             if turn is not None:
                 # speeds follow dynamic similarity: v ~ sqrt(g h), so sqrt(scale) times the template's
                 b.walk_path(path, gait.scaled(scale), rng.uniform(*speeds) * scale ** 0.5, turn_dir=turn,
-                            accel=GAIT_ACCEL.get(pick, 2.0))
+                            accel=GAIT_ACCEL.get(pick, 2.0), end_creep=config.end_creep)
                 return True
         return False
     if pick == "edge":
@@ -488,7 +492,8 @@ def _build(pick, b, planner: RoomPlanner, rng, config: PlannerConfig) -> bool:
         turn = planner.turn_to(name, st.xz, st.yaw, _heading(path))
         if turn is None:
             return False
-        b.walk_path(path, WALK.scaled(scale), rng.uniform(*config.walk_speed) * scale ** 0.5, turn_dir=turn)
+        b.walk_path(path, WALK.scaled(scale), rng.uniform(*config.walk_speed) * scale ** 0.5, turn_dir=turn,
+                    end_creep=config.end_creep)
         return True
     if pick in ("jump_up", "jump_down"):
         opts = planner.jump_options(rng, name, st.xz, up=(pick == "jump_up"), yaw0=st.yaw)
@@ -510,7 +515,8 @@ def _build(pick, b, planner: RoomPlanner, rng, config: PlannerConfig) -> bool:
             turn2 = planner.turn_to(name, take, end_yaw, float(np.arctan2(d[0], d[1])), JUMP_TWIST)
             if turn2 is None:
                 continue
-            b.walk_path(approach, WALK.scaled(scale), rng.uniform(*config.walk_speed) * scale ** 0.5, turn_dir=turn)
+            b.walk_path(approach, WALK.scaled(scale), rng.uniform(*config.walk_speed) * scale ** 0.5, turn_dir=turn,
+                        end_creep=config.end_creep)
             if rng.random() < config.hesitate:  # stop at the edge, look, then go
                 b.idle(rng.uniform(*config.hesitation))
             b.jump(land, surf, pick, turn_dir=turn2)

@@ -1,8 +1,9 @@
-"""What the generator's tests share: a small untrained motion model (its plumbing, not its quality), and
-the check of a ``GenerateConfig`` choice against its ``generate`` flag."""
+"""What the generator's tests share: a small untrained motion model (its plumbing, not its quality), the
+check of a ``GenerateConfig`` choice against its ``generate`` flag, and a pet standing or walking."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
@@ -36,3 +37,49 @@ def check_config_choice(field: str, other: str, unknown: str) -> None:
     assert getattr(build_parser().parse_args(GENERATE_COMMAND + [flag, other]), field) == other
     with pytest.raises(SystemExit):
         build_parser().parse_args(GENERATE_COMMAND + [flag, unknown])
+
+
+def standing_pet(skeleton, x: float = 0.0, z: float = 0.0, yaw: float = 0.0):
+    """(root pose [4, 4], joint angles [J, 3]) of ``skeleton`` standing on the floor at (x, 0, z),
+    heading ``yaw`` (radians, +Z towards +X)."""
+    from pets_usd.generate.sampling import standing_start
+
+    pose = np.eye(4)
+    c, s = np.cos(yaw), np.sin(yaw)
+    pose[:3, :3] = [[c, 0, s], [0, 1, 0], [-s, 0, c]]
+    pose[:3, 3] = (x, 0.0, z)
+    return standing_start(skeleton, pose)
+
+
+def walking_roots(speed: float, fps: float, frames: int = 12) -> np.ndarray:
+    """Root poses [frames, 4, 4] heading +Z at ``speed`` m/s."""
+    roots = np.repeat(np.eye(4)[None], frames, 0)
+    roots[:, 2, 3] = speed * np.arange(frames) / fps
+    return roots
+
+
+def check_sampler_plays(scene, field: str, other: str, unknown: str, goal: np.ndarray, segment) -> None:
+    """A pet standing in open floor at (-1, 0, -1), facing +Z, chained 2 s with a walk goal at ``goal`` [3]
+    (the small model, seed 0): by default its first frames are the root of ``segment(skeleton, pose,
+    articulation)`` (the synth's; the draws sway only its tail), with ``field=other`` they are the
+    model's own (more than 0.1 m off it somewhere), and ``field=unknown`` is refused."""
+    from pets_usd.core.motion import BEHAVIOURS
+    from pets_usd.core.species.template import default_cat
+    from pets_usd.generate.sampling import sample_motions, standing_start
+
+    model, cat = small_model(), default_cat()
+    start = np.eye(4)
+    start[:3, 3] = (-1.0, 0.0, -1.0)
+
+    def planner(sample, clip, root_pose):
+        return goal, BEHAVIOURS.index("walk")
+
+    frames = 61
+    synth = sample_motions(model, scene, cat, start, frames, 1, 0, goals=planner)[0]
+    own = sample_motions(model, scene, cat, start, frames, 1, 0, goals=planner, **{field: other})[0]
+    assert synth.num_frames == own.num_frames == frames
+    root, _ = segment(cat.skeleton, *standing_start(cat.skeleton, start))
+    np.testing.assert_allclose(synth.root[: len(root)], root, atol=1e-9)
+    assert np.abs(own.root[: len(root)] - root).max() > 0.1
+    with pytest.raises(ConfigError, match=field):
+        sample_motions(model, scene, cat, start, frames, 1, 0, goals=planner, **{field: unknown})

@@ -18,7 +18,7 @@ from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.generate.synth_clips import ground_points
 from pets_usd.usd.scene import read_scene_geometry
 from tests.generate.helpers import GENERATE_COMMAND, check_config_choice, small_model
-from tests.generate.test_goals import SOFA, furnished_stage
+from tests.generate.test_goals import SOFA
 
 TOP = SOFA[0][1] + SOFA[1][1] / 2  # 0.45 m
 RIM_Z = SOFA[0][2] - SOFA[1][2] / 2  # the sofa's near edge, z = -0.4
@@ -26,11 +26,6 @@ RIM_Z = SOFA[0][2] - SOFA[1][2] / 2  # the sofa's near edge, z = -0.4
 # landing tolerance is 3 cm)
 SOLE_TOL = 1e-3
 
-
-@pytest.fixture(scope="module")
-def sofa_room(tmp_path_factory):
-    path = furnished_stage(tmp_path_factory.mktemp("jumps") / "room.usda")
-    return read_scene_geometry(Usd.Stage.Open(str(path)))
 
 
 def _start(sk, z=-0.9):

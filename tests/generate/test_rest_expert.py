@@ -59,9 +59,10 @@ def test_the_expert_plays_the_rest_clips_only(checkpoint, tmp_path):
         return goals
 
     frames = 3 * keep + 1
-    # sits="model": the synth plays sits by default (resting.py), the expert only where the model would
+    # sits="model": the synth plays sits by default (resting.py), the expert only where the model would;
+    # approaches="model": the synth would walk the 0.5 m (approaching.py)
     run = lambda rest, model: sample_motions(base, scene, cat, np.eye(4), frames, 1, 0, goals=planner(rest),
-                                            rest_model=model, sits="model")[0]
+                                            rest_model=model, sits="model", approaches="model")[0]
     plain, rested = run("sit", None), run("sit", expert)
     assert np.array_equal(plain.root[: keep + 1], rested.root[: keep + 1])  # the walk clip is the model's
     assert np.abs(plain.root[keep + 1:, :3, 3] - rested.root[keep + 1:, :3, 3]).max() > 1e-6

@@ -7,20 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pxr import Usd
 
-from pets_usd.core.errors import ConfigError
 from pets_usd.core.geometry.rotations import yaw_of
 from pets_usd.core.kinematics.skinning import joint_world_positions
-from pets_usd.core.motion import BEHAVIOURS
 from pets_usd.core.species.template import default_cat
-from pets_usd.generate.sampling import sample_motions, standing_start
 from pets_usd.generate.scene_query import SceneQuery
 from pets_usd.generate.synth_clips import EASE_FRAMES, builder_at, eased_and_solved, frames_with_paw_inside, ground_points
 from pets_usd.generate.turning import STILL_SPEED, TURN_IN_PLACE, turn_clip, turn_to_set_off
-from pets_usd.usd.scene import read_scene_geometry
-from tests.generate.helpers import check_config_choice, small_model
-from tests.generate.test_goals import furnished_stage
+from tests.generate.helpers import check_config_choice, check_sampler_plays, standing_pet, walking_roots
 
 FPS = 30.0
 # the legs are solved analytically onto the surface: soles within 1 mm of it
@@ -30,29 +24,11 @@ SOLE_TOL = 1e-3
 BESIDE_SOFA = (1.571, -0.535, 1.227, -1.151)  # x, z, heading, target heading
 
 
-@pytest.fixture(scope="module")
-def sofa_room(tmp_path_factory):
-    path = furnished_stage(tmp_path_factory.mktemp("turning") / "room.usda")
-    return read_scene_geometry(Usd.Stage.Open(str(path)))
 
-
-def _standing(sk, x=0.0, z=0.0, yaw=0.0):
-    pose = np.eye(4)
-    c, s = np.cos(yaw), np.sin(yaw)
-    pose[:3, :3] = [[c, 0, s], [0, 1, 0], [-s, 0, c]]
-    pose[:3, 3] = (x, 0.0, z)
-    return standing_start(sk, pose)
-
-
-def _walking(speed, frames=12):
-    """Root poses [frames, 4, 4] heading +Z at ``speed`` m/s."""
-    roots = np.repeat(np.eye(4)[None], frames, 0)
-    roots[:, 2, 3] = speed * np.arange(frames) / FPS
-    return roots
 
 
 def test_a_standing_pet_turns_in_place_only_for_a_goal_behind_it():
-    still = _walking(0.0)
+    still = walking_roots(0.0, FPS)
     behind = np.array([0.0, 0.0, -1.0])
     assert turn_to_set_off(still, behind, FPS) == pytest.approx(np.pi)
     side = TURN_IN_PLACE + 0.05  # just past what the corpus's walks turn into while setting off
@@ -61,8 +37,8 @@ def test_a_standing_pet_turns_in_place_only_for_a_goal_behind_it():
     assert turn_to_set_off(still, np.array([np.sin(within), 0.0, np.cos(within)]), FPS) is None
     assert turn_to_set_off(still, np.array([0.0, 0.0, -0.2]), FPS) is None  # near: stepped to, not faced
     # a walking pet turns as it walks; one creeping slower than STILL_SPEED is standing
-    assert turn_to_set_off(_walking(2 * STILL_SPEED), behind, FPS) is None
-    assert turn_to_set_off(_walking(0.5 * STILL_SPEED), behind, FPS) == pytest.approx(np.pi)
+    assert turn_to_set_off(walking_roots(2 * STILL_SPEED, FPS), behind, FPS) is None
+    assert turn_to_set_off(walking_roots(0.5 * STILL_SPEED, FPS), behind, FPS) == pytest.approx(np.pi)
     assert turn_to_set_off(still[:1], behind, FPS) == pytest.approx(np.pi)  # the first frame of a shot
     with pytest.raises(ValueError, match="turn_to_set_off"):
         turn_to_set_off(np.zeros((0, 4, 4)), behind, FPS)
@@ -70,7 +46,7 @@ def test_a_standing_pet_turns_in_place_only_for_a_goal_behind_it():
 
 def test_a_turn_in_place_ends_on_its_heading_where_it_stood_with_its_paws_on_the_floor():
     sk = default_cat().skeleton
-    pose, a0 = _standing(sk)
+    pose, a0 = standing_pet(sk)
     root, so3 = turn_clip(sk, pose, a0, 2.5, FPS, np.random.default_rng(0))
     np.testing.assert_allclose(root[0], pose, atol=1e-12)
     np.testing.assert_allclose(so3[0], a0, atol=1e-12)
@@ -92,7 +68,7 @@ def test_a_turn_that_would_step_into_furniture_goes_the_other_way_round(sofa_roo
     sk = default_cat().skeleton
     query = SceneQuery(sofa_room, sk.body_length)
     x, z, yaw, target = BESIDE_SOFA
-    pose, a0 = _standing(sk, x, z, yaw)
+    pose, a0 = standing_pet(sk, x, z, yaw)
     assert frames_with_paw_inside(query, sk, pose[None], a0[None]) == 0
     feet = ground_points(sk, pose, a0)
     rig, builder = builder_at(sk, pose, feet, 0.0, FPS, np.random.default_rng(0))
@@ -103,32 +79,14 @@ def test_a_turn_that_would_step_into_furniture_goes_the_other_way_round(sofa_roo
     yaws = np.unwrap([float(yaw_of(r[:3, :3])) for r in root])
     assert yaws[-1] - yaws[0] == pytest.approx(target - yaw + 2 * np.pi, abs=1e-6)  # the longer way
     # a turn no way round keeps clear of: against the sofa, facing along it, to face into it
-    pose, a0 = _standing(sk, 1.5, -0.4 - 0.5 * sk.body_length * 0.4, np.pi / 2)
+    pose, a0 = standing_pet(sk, 1.5, -0.4 - 0.5 * sk.body_length * 0.4, np.pi / 2)
     blocked = turn_clip(sk, pose, a0, 0.0, FPS, np.random.default_rng(0), query)
     assert blocked is None or frames_with_paw_inside(query, sk, *blocked) == 0
 
 
 def test_the_sampler_turns_a_standing_pet_in_place_only_when_asked(sofa_room):
-    model = small_model()
-    cat = default_cat()
-    start = np.eye(4)
-    start[:3, 3] = (-1.0, 0.0, -1.0)  # in open floor, facing +Z
-    goal = np.array([-1.0, 0.0, -2.5])  # behind it
-
-    def planner(sample, clip, root_pose):
-        return goal, BEHAVIOURS.index("walk")
-
-    frames = 61
-    turned = sample_motions(model, sofa_room, cat, start, frames, 1, 0, goals=planner)[0]
-    own = sample_motions(model, sofa_room, cat, start, frames, 1, 0, goals=planner, turns="model")[0]
-    assert turned.num_frames == own.num_frames == frames
-    pose, a0 = standing_start(cat.skeleton, start)
-    root, _ = turn_clip(cat.skeleton, pose, a0, np.pi, FPS, np.random.default_rng(0))
-    n = len(root)  # the turn's root does not depend on the draws (they sway the tail)
-    np.testing.assert_allclose(turned.root[:n], root, atol=1e-9)
-    assert np.abs(own.root[:n] - root).max() > 0.1  # the model's own clip is not the synth's turn
-    with pytest.raises(ConfigError, match="turns"):
-        sample_motions(model, sofa_room, cat, start, frames, 1, 0, goals=planner, turns="spin")
+    check_sampler_plays(sofa_room, "turns", "model", "spin", np.array([-1.0, 0.0, -2.5]),  # behind it
+                        lambda sk, pose, a0: turn_clip(sk, pose, a0, np.pi, FPS, np.random.default_rng(0)))
 
 
 def test_the_config_refuses_an_unknown_turn_source_and_the_cli_default_is_the_configs():

@@ -165,3 +165,32 @@ def test_same_seed_same_clip(cat, rig):
     b = make_clip(room, cat, np.random.default_rng(7), rig=rig)
     assert a.motion.labels == b.motion.labels
     assert np.array_equal(a.motion.root, b.motion.root) and np.array_equal(a.motion.so3, b.motion.so3)
+
+
+@pytest.mark.parametrize("length", [0.2, 1.0, 3.0])
+def test_a_walk_without_the_end_creep_sets_off_and_stops_at_constant_acceleration(cat, rig, length):
+    """walk_path's corpus profile (``end_creep``) creeps the first and the last 0.1 m of every walk for
+    over 2 s (a walk under 0.3 m never passes 0.02 m/s); without it the ramps v = sqrt(accel x s)
+    cover 0.1 m in sqrt(2 x 0.1 / (accel / 2)) s, and the walk takes at most its length at speed plus
+    the two ramps (v / (accel / 2) in all)."""
+    from pets_usd.synth.behaviours import ClipBuilder
+    from pets_usd.synth.furniture import Surface
+    from pets_usd.synth.gait import WALK
+
+    speed, accel, fps = 0.7, 2.0, 30.0
+    floor = Surface("floor", 0.0, (-5, -5), (5, 5), "floor")
+
+    def walked(end_creep):
+        b = ClipBuilder(rig, np.random.default_rng(0), floor, np.zeros(2), 0.0, fps)
+        b.walk_path(np.array([[0.0, 0.0], [0.0, length]]), WALK, speed, accel=accel, end_creep=end_creep)
+        z = b.keys().xz[:, 1]
+        first, last = np.argmax(z > 0.1 * min(1.0, length / 0.2)) / fps, (len(z) - 1 - np.argmax(z > length - 0.1)) / fps
+        return z, first, last
+
+    ramp = np.sqrt(2 * 0.1 / (0.5 * accel)) + 1 / fps
+    z, first, last = walked(False)
+    assert z[-1] == pytest.approx(length, abs=1e-6)
+    assert first <= ramp and last <= ramp
+    assert (len(z) - 1) / fps <= length / speed + speed / (0.5 * accel) + 1 / fps
+    z, first, last = walked(True)
+    assert first > 2.0 and last > 2.0  # the creep the shipped checkpoint's corpus has

@@ -149,3 +149,16 @@ def test_cli_help_gives_the_planners_weights():
     from pets_usd.synth.planner import BEHAVIOUR_WEIGHTS, PlannerConfig
 
     assert WEIGHT_DEFAULTS == ", ".join(f"{n} {getattr(PlannerConfig, 'w_' + n):g}" for n in BEHAVIOUR_WEIGHTS)
+
+
+def test_cli_no_end_creep_reaches_the_planner(tmp_path):
+    """--no-end-creep turns PlannerConfig.end_creep off (recorded in corpus.json); by default it is on,
+    as in the shipped checkpoint's corpus."""
+    from pets_usd.synth.planner import PlannerConfig
+
+    assert PlannerConfig().end_creep
+    out = tmp_path / "c"
+    r = _cli("synth", "-o", str(out), "--scenes", "1", "--clips-per-scene", "1", "--min-seconds", "3",
+             "--max-seconds", "3", "--no-assets", "--no-end-creep")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "corpus.json").read_text())["config"]["clip"]["planner"]["end_creep"] is False

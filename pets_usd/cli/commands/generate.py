@@ -48,7 +48,7 @@ def _add_goal_arguments(p) -> None:
     g.add_argument("--shot-goals", metavar="SHOT", help="regenerate toward the /Shot/Goals of an earlier shot (e.g. after moving them); "
                    "to replace that shot, give it as -o too with --force")
     g.add_argument("--no-wander", action="store_true", help="without goals, leave the motion to the model (no wandering)")
-    from pets_usd.core.config import JumpSource, LieSource, SitSource, TurnSource, choices
+    from pets_usd.core.config import ApproachSource, JumpSource, LieSource, SitSource, TurnSource, choices
 
     g.add_argument("--no-rest-expert", action="store_true",
                    help="the model itself plays the grooms, and the sits and lies of --sits/--lies model, it is directed "
@@ -70,6 +70,10 @@ def _add_goal_arguments(p) -> None:
                    help="who turns a standing pet towards a goal behind it: synth = a turn in place, stepping round, "
                         "then the model walks on (the model turns slowly and then stands), model = the motion model's "
                         "own clips (default synth)")
+    g.add_argument("--approaches", choices=choices(ApproachSource), default="synth",
+                   help="who walks a standing pet the last short way to its spot (up to 1 m x the square root of "
+                        "the body scale): synth = a short walk at the slowest walk, model = the motion model's own "
+                        "clips (it does not walk shorter than the 1 m its corpus walks) (default synth)")
     add_wandering(g)
 
 
@@ -111,7 +115,7 @@ def run(args) -> int:
                          time=args.time, use_cache=not args.no_cache,
                          contact_cleanup=not args.no_contact_cleanup, asset_paths=args.asset_paths, wandering=wandering(args),
                          jumps=args.jumps, rest_expert=not args.no_rest_expert, lies=args.lies,
-                         sits=args.sits, turns=args.turns)
+                         sits=args.sits, turns=args.turns, approaches=args.approaches)
     result = generate(args.scene, args.pet, args.output, cfg, start=args.start, auto_start=args.auto_start,
                       force=args.force, progress=not args.quiet, direction=_direction(args), wander=not args.no_wander)
     timings = {**result.timings, "total": time.perf_counter() - t0}

@@ -31,6 +31,9 @@ def add_parser(sub, name, help_text):
     p.add_argument("--behaviour-weight", action="append", default=[], type=key_value, metavar="NAME=W",
                    help="how often the planner picks a behaviour, relative to the others; repeatable "
                    f"(defaults: {WEIGHT_DEFAULTS})")
+    p.add_argument("--no-end-creep", action="store_true",
+                   help="walks set off and stop at constant acceleration; by default each creeps its first and last "
+                        "0.1 m for 2.1 s, as the shipped checkpoint's corpus does")
     add_force(p, "overwrite an existing corpus in the folder")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
@@ -42,8 +45,9 @@ WEIGHT_DEFAULTS = ("walk 5, trot 2.5, gallop 1.2, stalk 1, edge 2, jump_up 6, ju
                    "lie 0.25, groom 0.3")
 
 
-def _planner(pairs):
-    """The PlannerConfig of ``--behaviour-weight NAME=W`` pairs (a bad one: a CLIError naming the flag)."""
+def _planner(pairs, end_creep: bool = True):
+    """The PlannerConfig of ``--behaviour-weight NAME=W`` pairs (a bad one: a CLIError naming the flag)
+    and ``end_creep``."""
     from pets_usd.cli.arguments import cli_error, flags_for
     from pets_usd.synth.planner import BEHAVIOUR_WEIGHTS, PlannerConfig
 
@@ -56,7 +60,7 @@ def _planner(pairs):
         except ValueError:
             raise cli_error("--behaviour-weight", f"{name}={value}", "a number after '='") from None
     with flags_for({f"w_{name}": f"--behaviour-weight {name}" for name in BEHAVIOUR_WEIGHTS}):
-        return PlannerConfig(**weights)
+        return PlannerConfig(**weights, end_creep=end_creep)
 
 
 #: CorpusConfig / ClipConfig fields given by flags of other names.
@@ -77,7 +81,7 @@ def run(args) -> int:
     assets = () if args.no_assets else tuple(args.asset) if args.asset else default_asset_paths()
     for path in assets:
         load_asset(path)  # a bad asset is refused (naming the file) before any room is built
-    planner = _planner(args.behaviour_weight)
+    planner = _planner(args.behaviour_weight, end_creep=not args.no_end_creep)
     with flags_for(FLAGS):
         config = CorpusConfig(args.scenes, args.clips_per_scene, args.seed, room=RoomConfig(assets=assets),
                               clip=ClipConfig(fps=args.fps, seconds=(args.min_seconds, args.max_seconds),
