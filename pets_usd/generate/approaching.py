@@ -19,8 +19,9 @@ from __future__ import annotations
 import numpy as np
 
 from pets_usd.core.geometry.rotations import turn_ways, wrap_angle, yaw_of
+from pets_usd.generate.affordances import AffordanceConfig
 from pets_usd.generate.goals import ARRIVE, WALK_SPEED
-from pets_usd.generate.synth_clips import (builder_at, check_pose, eased_and_solved, frames_with_paw_inside, ground_points,
+from pets_usd.generate.synth_clips import (builder_at, check_pose, eased_and_solved, fewest_paws_inside, ground_points,
                                            surface_under)
 from pets_usd.generate.turning import standing_still
 from pets_usd.synth.behaviours import WALK_TWIST
@@ -46,7 +47,7 @@ LEAD_IN = 0.25
 INSIDE_SHARE = 0.02
 #: Most a goal's surface may lie above or below the one the pet stands on (metres x body scale): the
 #: affordances' walkable step. Farther is another surface, reached by a jump.
-SAME_SURFACE = 0.06
+SAME_SURFACE = AffordanceConfig.step
 
 
 def approach_reach(body_scale: float = 1.0) -> float:
@@ -131,21 +132,25 @@ def approach_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, goal, fp
     if abs(wrap_angle(ways[0])) > WALK_TWIST:  # it turns in place first: either way round, else walks out of the turn
         ahead = here + LEAD_OUT * scale * np.array([np.sin(facing), np.cos(facing)])
         tries = [(tries[0][0], int(np.sign(d))) for d in ways] + [(np.vstack([here, ahead, there]), 0)]
-    phase, rig, best = rng.integers(2**62), None, None
-    for path, turn in tries if query is not None else tries[:1]:
+    phase, rig = rng.integers(2**62), None
+
+    def walked(path, turn):
+        nonlocal rig
         rig, builder = builder_at(skeleton, pose, feet, height, fps, np.random.default_rng(phase), rig)
         builder.walk_path(path, WALK.scaled(scale), APPROACH_SPEED * scale**0.5, turn_dir=turn, end_creep=False)
-        root, so3 = eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)
-        if query is None:
-            return root, so3
-        if not _stands_on(query, skeleton, root[-1], so3[-1], height):
-            return None  # every way ends on the same spot
-        inside = frames_with_paw_inside(query, skeleton, root, so3)
-        if best is None or inside < best[0]:
-            best = (inside, root, so3)
-        if inside == 0:
-            break
-    return best[1:] if best[0] <= int(INSIDE_SHARE * len(best[1])) else None
+        return eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)
+
+    if query is None:
+        return walked(*tries[0])
+
+    def ways():
+        for path, turn in tries:
+            root, so3 = walked(path, turn)
+            # every way ends on the same spot: one that ends with a paw off its surface rules them out
+            yield (root, so3) if _stands_on(query, skeleton, root[-1], so3[-1], height) else None
+
+    best = fewest_paws_inside(query, skeleton, ways())
+    return None if best is None or best[0] > int(INSIDE_SHARE * len(best[1])) else best[1:]
 
 
 def _stands_on(query, skeleton, pose: np.ndarray, articulation: np.ndarray, height: float) -> bool:

@@ -20,7 +20,7 @@ import numpy as np
 
 from pets_usd.core.geometry.rotations import turn_ways, yaw_of
 from pets_usd.core.motion import JUMP_BEHAVIOURS
-from pets_usd.generate.synth_clips import (EASE_FRAMES, builder_at, check_pose, eased_and_solved, frames_with_paw_inside,
+from pets_usd.generate.synth_clips import (EASE_FRAMES, builder_at, check_pose, eased_and_solved, fewest_paws_inside,
                                            ground_points, scene_surface, surface_under)
 
 __all__ = ["EASE_FRAMES", "LANDING_SHIFT", "LANDING_TOLERANCE", "jump_clip", "landing_spot"]
@@ -123,16 +123,15 @@ def jump_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, landing: np.
     land_xz = landing[[0, 2]] if query is None else landing_spot(query, rig, pose[[0, 2], 3], landing[[0, 2]], h1)
     face = land_xz - pose[[0, 2], 3]
     longer = turn_ways(np.arctan2(face[0], face[1]) - float(yaw_of(pose[:3, :3])))[1]
-    best = None
-    # with a query, a turn before the take-off that puts a paw inside furniture goes the other way round
-    for way in (0,) if query is None else (0, int(np.sign(longer))):
+
+    def jumped(way):
+        nonlocal rig, builder
         if way:  # the first builder plays the shorter way
             rig, builder = builder_at(skeleton, pose, feet, h0, fps, np.random.default_rng(phase), rig)
         builder.jump(land_xz, scene_surface("landing", h1), label, turn_dir=way)
-        root, so3 = eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)
-        inside = 0 if query is None else frames_with_paw_inside(query, skeleton, root, so3)
-        if best is None or inside < best[0]:
-            best = (inside, root, so3)
-        if inside == 0:
-            break
-    return best[1], best[2]
+        return eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)
+
+    if query is None:
+        return jumped(0)
+    # a turn before the take-off that puts a paw inside furniture goes the other way round
+    return fewest_paws_inside(query, skeleton, (jumped(way) for way in (0, int(np.sign(longer)))))[1:]

@@ -57,6 +57,26 @@ def frames_with_paw_inside(query, skeleton, root: np.ndarray, so3: np.ndarray) -
     return int(paws_inside(query, paw_positions(root, so3, skeleton)).any(1).sum())
 
 
+def fewest_paws_inside(query, skeleton, segments) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """Of ``segments`` (an iterable of (root poses [F, 4, 4], joint angles [F, J, 3]) of ``skeleton``, the
+    ways a played segment may go, in order of preference), the first that keeps every paw joint out
+    of furniture, else the one with a paw inside in the fewest frames (:func:`frames_with_paw_inside`;
+    ties: the earlier): (those frames, root, joint angles). A segment is built only while none before
+    it was clear. None where there are none, or where the iterable gives None (a way that rules out
+    all of them).
+    """
+    best = None
+    for segment in segments:
+        if segment is None:
+            return None
+        inside = frames_with_paw_inside(query, skeleton, *segment)
+        if best is None or inside < best[0]:
+            best = (inside, *segment)
+        if inside == 0:
+            break
+    return best
+
+
 def check_pose(name: str, skeleton, pose: np.ndarray, articulation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``pose`` [4, 4] and ``articulation`` [J, 3] as float64, or ValueError naming ``name``."""
     pose = np.asarray(pose, dtype=np.float64)

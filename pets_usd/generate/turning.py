@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from pets_usd.core.geometry.rotations import turn_ways, wrap_angle, yaw_of
-from pets_usd.generate.synth_clips import (builder_at, check_pose, eased_and_solved, frames_with_paw_inside, ground_points,
+from pets_usd.generate.synth_clips import (builder_at, check_pose, eased_and_solved, fewest_paws_inside, ground_points,
                                            surface_under)
 from pets_usd.synth.behaviours import WALK_TWIST
 
@@ -103,10 +103,14 @@ def turn_clip(skeleton, pose: np.ndarray, articulation: np.ndarray, yaw: float, 
     heading = float(yaw_of(pose[:3, :3]))
     ways = turn_ways(float(yaw) - heading)
     phase, rig = rng.integers(2**62), None
-    for delta in ways if query is not None else ways[:1]:
+
+    def turned(delta):
+        nonlocal rig
         rig, builder = builder_at(skeleton, pose, feet, height, fps, np.random.default_rng(phase), rig)
         builder.turn(heading + delta, wrap=False)
-        root, so3 = eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)
-        if query is None or not frames_with_paw_inside(query, skeleton, root, so3):
-            return root, so3
-    return None
+        return eased_and_solved(skeleton, rig, builder.keys(), pose, articulation, feet)
+
+    if query is None:
+        return turned(ways[0])
+    best = fewest_paws_inside(query, skeleton, (turned(d) for d in ways))
+    return best[1:] if best[0] == 0 else None

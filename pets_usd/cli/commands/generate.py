@@ -53,27 +53,27 @@ def _add_goal_arguments(p) -> None:
     g.add_argument("--no-rest-expert", action="store_true",
                    help="the model itself plays the grooms, and the sits and lies of --sits/--lies model, it is directed "
                         "to (default: the checkpoint's rest expert, where it has one)")
-    # GenerateConfig.jumps' default (tests/cli checks it: importing the config here would slow every --help)
-    g.add_argument("--jumps", choices=choices(JumpSource), default="ballistic",
-                   help="who plays the route's jumps: ballistic = a ballistic jump from the take-off to the landing "
-                        "(the model does not land jumps), model = the motion model's own clips (default ballistic)")
-    # GenerateConfig.lies' default (checked as --jumps' is)
-    g.add_argument("--lies", choices=choices(LieSource), default="loaf",
-                   help="who plays the lies: loaf = the body lowered onto the surface, legs folded, and up again when "
-                        "the pet moves on (the model does not lie down), model = the motion model's own clips "
-                        "(default loaf)")
-    g.add_argument("--sits", choices=choices(SitSource), default="synth",
-                   help="who plays the sits: synth = the rear lowered and the body pitched up where the paws stand, and "
-                        "up again when the pet moves on, model = the motion model's own clips (the rest expert's) "
-                        "(default synth)")
-    g.add_argument("--turns", choices=choices(TurnSource), default="synth",
-                   help="who turns a standing pet towards a goal behind it: synth = a turn in place, stepping round, "
-                        "then the model walks on (the model turns slowly and then stands), model = the motion model's "
-                        "own clips (default synth)")
-    g.add_argument("--approaches", choices=choices(ApproachSource), default="synth",
-                   help="who walks a standing pet the last short way to its spot (up to 1 m x the square root of "
-                        "the body scale): synth = a short walk at the slowest walk, model = the motion model's own "
-                        "clips (it does not walk shorter than the 1 m its corpus walks) (default synth)")
+    # the defaults are GenerateConfig's, written out (tests/cli checks them: importing the config here would
+    # slow every --help)
+    for name, source, default, text in (
+        ("jumps", JumpSource, "ballistic",
+         "who plays the route's jumps: ballistic = a ballistic jump from the take-off to the landing (the model does "
+         "not land jumps), model = the motion model's own clips"),
+        ("lies", LieSource, "loaf",
+         "who plays the lies: loaf = the body lowered onto the surface, legs folded, and up again when the pet moves "
+         "on (the model does not lie down), model = the motion model's own clips"),
+        ("sits", SitSource, "synth",
+         "who plays the sits: synth = the rear lowered and the body pitched up where the paws stand, and up again "
+         "when the pet moves on, model = the motion model's own clips (the rest expert's)"),
+        ("turns", TurnSource, "synth",
+         "who turns a standing pet towards a goal behind it: synth = a turn in place, stepping round, then the model "
+         "walks on (the model turns slowly and then stands), model = the motion model's own clips"),
+        ("approaches", ApproachSource, "synth",
+         "who walks a standing pet the last short way to its spot (up to 1 m x the square root of the body scale): "
+         "synth = a short walk at the goal planner's pace, model = the motion model's own clips (it does not walk "
+         "shorter than the 1 m its corpus walks)"),
+    ):
+        g.add_argument(f"--{name}", choices=choices(source), default=default, help=f"{text} (default {default})")
     add_wandering(g)
 
 
